@@ -1,0 +1,209 @@
+"""Scenario files: the schema of a formation experiment, validated once (CONVENTIONS §7).
+
+`load_scenario(path)` reads YAML through `formation.yamlconfig` (file:line:column errors, YAML 1.1
+traps handled) into a frozen `Scenario`. Every field has one docstring line; derived values are
+properties. `Scenario.digest` is a stable hash of the resolved scenario for provenance.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from formation.yamlconfig import load_model
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
+
+
+class Track(_Frozen):
+    kind: Literal["circle", "ellipse"] = "circle"
+    """Shape of the closed line on the floor."""
+    radius: float = Field(0.5, gt=0.05, le=5.0)
+    """Circle radius in m (ellipse: semi-major axis along x)."""
+    minor_radius: float | None = Field(None, gt=0.05, le=5.0)
+    """Ellipse semi-minor axis along y in m (ellipse only)."""
+    line_width: float = Field(0.02, gt=0.0, le=0.1)
+    """Width of the dark line in m, seen by the leader's floor sensors."""
+
+    @model_validator(mode="after")
+    def _ellipse_needs_minor(self) -> Track:
+        if self.kind == "ellipse" and self.minor_radius is None:
+            raise ValueError("an ellipse track needs minor_radius")
+        if self.kind == "circle" and self.minor_radius is not None:
+            raise ValueError("minor_radius is only for kind: ellipse")
+        return self
+
+
+class World(_Frozen):
+    track: Track = Track()
+    """The line the leader follows."""
+    arena_side: float = Field(1.6, gt=0.2, le=20.0)
+    """Side of the square arena (walls) centred on the track, in m."""
+    dt: float = Field(0.05, gt=0.001, le=0.5)
+    """Control period in s (one env step)."""
+    substeps: int = Field(5, ge=1, le=100)
+    """Physics substeps per control period."""
+
+    @model_validator(mode="after")
+    def _track_fits(self) -> World:
+        if self.track.radius + 0.1 > self.arena_side / 2:
+            raise ValueError(f"track radius {self.track.radius} m does not fit in an arena of side {self.arena_side} m")
+        return self
+
+
+class Leader(_Frozen):
+    speed_min: float = Field(0.03, gt=0.0, le=0.128)
+    """Lowest forward speed of the leader's random speed process, m/s."""
+    speed_max: float = Field(0.08, gt=0.0, le=0.128)
+    """Highest forward speed of the leader's random speed process, m/s."""
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Leader:
+        if self.speed_min > self.speed_max:
+            raise ValueError(f"speed_min {self.speed_min} > speed_max {self.speed_max}")
+        return self
+
+
+class Followers(_Frozen):
+    count: int = Field(4, ge=1, le=64)
+    """Number of followers in the line behind the leader."""
+    distance_band: tuple[float, float] = (0.09, 0.17)
+    """[min, max] allowed centre-to-centre distance to the robot in front, m; optimum = middle."""
+    lost_after_s: float = Field(2.0, gt=0.0, le=60.0)
+    """A follower that has not sensed its predecessor for this long is lost and re-placed."""
+
+    @model_validator(mode="after")
+    def _band(self) -> Followers:
+        low, high = self.distance_band
+        if not 0.074 < low < high:
+            raise ValueError(f"distance_band must satisfy 0.074 (two body radii) < min < max, got [{low}, {high}]")
+        return self
+
+    @property
+    def optimal_distance(self) -> float:
+        """Middle of the allowed band (SPEC §5)."""
+        return (self.distance_band[0] + self.distance_band[1]) / 2
+
+
+class Noise(_Frozen):
+    sigma_m: float = Field(0.0, ge=0.0, le=0.1)
+    """Gaussian noise on each IR distance reading, m (0 = off)."""
+    ambient_offset_m: float = Field(0.0, ge=-0.1, le=0.1)
+    """Ambient-light distortion: constant offset added to readings, m (0 = off)."""
+
+
+class Sensors(_Frozen):
+    range_m: float = Field(0.15, gt=0.01, le=1.0)
+    """IR cone range from the body surface, m (the poster's V-REP cones: ~15 cm)."""
+    aperture_deg: float = Field(40.0, gt=0.0, le=180.0)
+    """Full opening angle of each IR cone, degrees."""
+    noise: Noise = Noise()
+    """Sensor noise hooks, all off by default."""
+
+    @property
+    def aperture_rad(self) -> float:
+        return math.radians(self.aperture_deg)
+
+
+class State(_Frozen):
+    source: Literal["sensors", "absolute"] = "sensors"
+    """Where the (distance error, angular error) state comes from: IR estimate or ground truth."""
+    distance_range: float = Field(0.06, gt=0.0, le=1.0)
+    """Half-range of the distance-error log tiling, m (outside: clamped to the edge tiles)."""
+    distance_finest: float = Field(0.01, gt=0.0, le=1.0)
+    """Width of the central (finest) distance-error tile, m."""
+    angle_range_deg: float = Field(90.0, gt=0.0, le=180.0)
+    """Half-range of the angular-error log tiling, degrees."""
+    angle_finest_deg: float = Field(6.0, gt=0.0, le=90.0)
+    """Width of the central (finest) angular-error tile, degrees."""
+
+
+class Learner(_Frozen):
+    profile: Literal["full", "embedded"] = "full"
+    """Tiling preset: full = 9x9 state x 7x7 action, embedded = 5x5 x 3x3."""
+    alpha: float = Field(0.1, gt=0.0, le=1.0)
+    """Step size for theta."""
+    eta: float = Field(1.0, ge=0.0, le=100.0)
+    """Relative step size of the secondary weights w (step alpha*eta)."""
+    lam: float = Field(0.8, ge=0.0, le=1.0)
+    """Trace decay lambda."""
+    gamma: float = Field(0.95, ge=0.0, le=1.0)
+    """Discount gamma (0 on episode ends)."""
+    epsilon: float = Field(0.05, ge=0.0, le=1.0)
+    """Exploration rate of the epsilon-greedy behaviour policy."""
+    target: Literal["greedy", "epsilon-greedy"] = "greedy"
+    """Target policy pi: greedy (Greedy-GQ) or epsilon-greedy with the same epsilon."""
+
+
+class Reward(_Frozen):
+    optimal_cell: float = Field(1.0, ge=0.0)
+    """Bonus while the state is in the optimal (central) tile."""
+    distance: float = Field(1.0, ge=0.0)
+    """Weight of |distance error| / distance_range."""
+    angle: float = Field(0.5, ge=0.0)
+    """Weight of |angular error| / angle range."""
+    lost: float = Field(5.0, ge=0.0)
+    """Penalty on the step a follower is declared lost."""
+    collision: float = Field(5.0, ge=0.0)
+    """Penalty on a step with a contact."""
+
+
+class Run(_Frozen):
+    steps: int = Field(100_000, ge=1, le=1_000_000_000)
+    """Env steps to train."""
+    seed: int = Field(0, ge=0)
+    """Seed of every random generator in the run."""
+    window: int = Field(100_000, ge=1)
+    """Trailing window (steps) for the windowed metrics."""
+    log_interval: int = Field(1_000, ge=1)
+    """Steps between metric samples (curves, progress bar)."""
+    record_interval: int = Field(200, ge=0)
+    """Steps between rerun recording frames (0 = no recording)."""
+    checkpoint_interval: int = Field(100_000, ge=0)
+    """Steps between checkpoints (0 = only at the end)."""
+
+
+class Scenario(_Frozen):
+    name: str = "scenario"
+    """Short name shown in logs and figures."""
+    description: str = ""
+    """Free text."""
+    world: World = World()
+    leader: Leader = Leader()
+    followers: Followers = Followers()
+    sensors: Sensors = Sensors()
+    state: State = State()
+    learner: Learner = Learner()
+    reward: Reward = Reward()
+    run: Run = Run()
+
+    @property
+    def digest(self) -> str:
+        """sha256 of the resolved scenario (canonical JSON), for provenance."""
+        return hashlib.sha256(self.canonical_json().encode()).hexdigest()
+
+    def canonical_json(self) -> str:
+        return json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+
+    def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
+        """A copy with dotted-key overrides applied (`{"run.steps": 10}`), re-validated."""
+        data = self.model_dump(mode="python")
+        for dotted, value in overrides.items():
+            node = data
+            *parents, leaf = dotted.split(".")
+            for part in parents:
+                node = node[part]
+            node[leaf] = value
+        return Scenario.model_validate(data)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; raises formation.yamlconfig.ConfigError."""
+    return load_model(Scenario, path)
