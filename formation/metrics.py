@@ -1,0 +1,238 @@
+"""Run metrics: state-visit histograms, 3x3 shares, stabilisation, band time, smoothness.
+
+The training loop writes one row per env step into preallocated chunk buffers (a few array
+stores, no allocation); every `chunk` steps the chunk is folded into histograms and a curve
+sample. Windowed values are exact over whole chunks (the window is rounded to chunks).
+
+`metrics.json` keys (pinned ones marked *):
+  steps*, steps_per_second*, wall_time_s, window_steps, stabilisation_window_steps,
+  followers.<id>.window.share_optimal_cell*, .window.share_3x3*, .all.share_3x3*,
+  followers.<id>.stabilisation_step* (null if never), and per follower for `window` and `all`:
+  visits (n_d x n_a counts), share_optimal_cell, share_3x3, most_visited_cell [i_d, i_a],
+  most_visited_share, time_in_band, mean_reward, mean_abs_distance_error_m,
+  mean_abs_angular_error_rad; per follower overall: losses, collisions, smoothness,
+  smoothness_ratio_to_leader, ground_truth (same shares computed on the true state).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+STABLE_SHARE = 0.95
+"""3x3 share the stabilisation step requires to hold from then on."""
+
+
+def block_mask(n_distance: int, n_angle: int, radius: int = 1) -> np.ndarray:
+    """Boolean (n_d, n_a) mask of the (2r+1)^2 block around the central (optimal) cell."""
+    mask = np.zeros((n_distance, n_angle), dtype=bool)
+    centre_d, centre_a = n_distance // 2, n_angle // 2
+    mask[max(centre_d - radius, 0) : centre_d + radius + 1, max(centre_a - radius, 0) : centre_a + radius + 1] = True
+    return mask
+
+
+def histogram_shares(visits: np.ndarray) -> dict:
+    """Shares of a (n_d, n_a) visit histogram: optimal cell, 3x3 block, most visited cell."""
+    total = float(visits.sum())
+    n_d, n_a = visits.shape
+    if total == 0:
+        return {"share_optimal_cell": 0.0, "share_3x3": 0.0, "most_visited_cell": None, "most_visited_share": 0.0}
+    top = np.unravel_index(int(np.argmax(visits)), visits.shape)
+    return {
+        "share_optimal_cell": float(visits[n_d // 2, n_a // 2]) / total,
+        "share_3x3": float(visits[block_mask(n_d, n_a)].sum()) / total,
+        "most_visited_cell": [int(top[0]), int(top[1])],
+        "most_visited_share": float(visits[top]) / total,
+    }
+
+
+def stabilisation_step(sample_steps: np.ndarray, shares: np.ndarray, threshold: float = STABLE_SHARE) -> int | None:
+    """First sample step from which every later windowed share stays >= threshold (None if never)."""
+    below = np.flatnonzero(np.asarray(shares) < threshold)
+    if len(shares) == 0:
+        return None
+    if len(below) == 0:
+        return int(sample_steps[0])
+    if below[-1] == len(shares) - 1:
+        return None
+    return int(sample_steps[below[-1] + 1])
+
+
+@dataclass
+class _Totals:
+    visits: np.ndarray
+    true_visits: np.ndarray
+    in_band: np.ndarray
+    reward: np.ndarray
+    abs_distance: np.ndarray
+    abs_angle: np.ndarray
+    steps: int = 0
+
+    @classmethod
+    def zeros(cls, n_followers: int, n_distance: int, n_angle: int) -> _Totals:
+        f = n_followers
+        return cls(
+            np.zeros((f, n_distance * n_angle), np.int64), np.zeros((f, n_distance * n_angle), np.int64),
+            np.zeros(f), np.zeros(f), np.zeros(f), np.zeros(f),
+        )
+
+    def add(self, other: _Totals, sign: int = 1) -> None:
+        for name in ("visits", "true_visits", "in_band", "reward", "abs_distance", "abs_angle"):
+            getattr(self, name).__iadd__(sign * getattr(other, name))
+        self.steps += sign * other.steps
+
+
+class MetricsTracker:
+    """Accumulates per-step follower data; `summary()` gives the metrics.json content."""
+
+    def __init__(
+        self,
+        agent_ids: list[str],
+        n_distance: int,
+        n_angle: int,
+        *,
+        chunk: int,
+        window: int,
+        stabilisation_window: int,
+    ) -> None:
+        self.agent_ids = list(agent_ids)
+        self.n_distance, self.n_angle = n_distance, n_angle
+        self.n_states = n_distance * n_angle
+        f = len(agent_ids)
+        self.chunk = chunk
+        self.window_chunks = max(1, round(window / chunk))
+        self.stable_chunks = max(1, round(stabilisation_window / chunk))
+        # per-step buffers, one row per step of the current chunk
+        self.state = np.zeros((chunk, f), np.int64)
+        self.true_state = np.zeros((chunk, f), np.int64)
+        self.in_band = np.zeros((chunk, f), bool)
+        self.reward = np.zeros((chunk, f))
+        self.abs_distance = np.zeros((chunk, f))
+        self.abs_angle = np.zeros((chunk, f))
+        self.row = 0
+        self.steps = 0
+        self.losses = np.zeros(f, np.int64)
+        self.collisions = np.zeros(f, np.int64)
+        self.heading_jerk = np.zeros(f + 1)
+        self._last_turn: np.ndarray | None = None
+        self._last_heading: np.ndarray | None = None
+        self.all = _Totals.zeros(f, n_distance, n_angle)
+        self.window = _Totals.zeros(f, n_distance, n_angle)
+        self.stable = _Totals.zeros(f, n_distance, n_angle)
+        self._window_chunks: deque[_Totals] = deque()
+        self._stable_chunks: deque[_Totals] = deque()
+        self._mask = block_mask(n_distance, n_angle).ravel()
+        self.samples: dict[str, list] = {"steps": []}
+        for agent in self.agent_ids:
+            for key in ("reward", "abs_distance_error", "abs_angular_error", "share_3x3", "stable_share_3x3"):
+                self.samples[f"{agent}/{key}"] = []
+
+    def record(self, state, true_state, in_band, reward, abs_distance, abs_angle, lost, collided, headings) -> None:
+        """One env step: arrays over followers (headings over all robots, leader first)."""
+        row = self.row
+        self.state[row] = state
+        self.true_state[row] = true_state
+        self.in_band[row] = in_band
+        self.reward[row] = reward
+        self.abs_distance[row] = abs_distance
+        self.abs_angle[row] = abs_angle
+        self.losses += lost
+        self.collisions += collided
+        if self._last_heading is not None:
+            turn = np.angle(np.exp(1j * (headings - self._last_heading)))
+            if self._last_turn is not None:
+                self.heading_jerk += np.abs(turn - self._last_turn)
+            self._last_turn = turn
+        self._last_heading = np.array(headings, dtype=float)
+        self.row += 1
+        self.steps += 1
+        if self.row == self.chunk:
+            self.flush()
+
+    def _chunk_totals(self, rows: int) -> _Totals:
+        f = len(self.agent_ids)
+        totals = _Totals.zeros(f, self.n_distance, self.n_angle)
+        offsets = np.arange(f) * self.n_states
+        totals.visits += np.bincount((self.state[:rows] + offsets).ravel(), minlength=f * self.n_states).reshape(f, -1)
+        totals.true_visits += np.bincount((self.true_state[:rows] + offsets).ravel(), minlength=f * self.n_states).reshape(f, -1)
+        totals.in_band += self.in_band[:rows].sum(axis=0)
+        totals.reward += self.reward[:rows].sum(axis=0)
+        totals.abs_distance += self.abs_distance[:rows].sum(axis=0)
+        totals.abs_angle += self.abs_angle[:rows].sum(axis=0)
+        totals.steps = rows
+        return totals
+
+    @staticmethod
+    def _slide(queue: deque, running: _Totals, chunk: _Totals, keep: int) -> None:
+        queue.append(chunk)
+        running.add(chunk)
+        while len(queue) > keep:
+            running.add(queue.popleft(), sign=-1)
+
+    def flush(self) -> None:
+        """Fold the current chunk into the totals and take a curve sample."""
+        if self.row == 0:
+            return
+        chunk = self._chunk_totals(self.row)
+        self.all.add(chunk)
+        self._slide(self._window_chunks, self.window, chunk, self.window_chunks)
+        self._slide(self._stable_chunks, self.stable, chunk, self.stable_chunks)
+        self.row = 0
+        self.samples["steps"].append(self.steps)
+        for i, agent in enumerate(self.agent_ids):
+            self.samples[f"{agent}/reward"].append(chunk.reward[i] / chunk.steps)
+            self.samples[f"{agent}/abs_distance_error"].append(chunk.abs_distance[i] / chunk.steps)
+            self.samples[f"{agent}/abs_angular_error"].append(chunk.abs_angle[i] / chunk.steps)
+            self.samples[f"{agent}/share_3x3"].append(self._share(self.window.visits[i]))
+            self.samples[f"{agent}/stable_share_3x3"].append(self._share(self.stable.visits[i]))
+
+    def _share(self, visits: np.ndarray) -> float:
+        total = visits.sum()
+        return float(visits[self._mask].sum() / total) if total else 0.0
+
+    def live_share_3x3(self) -> dict[str, float]:
+        """Windowed 3x3 share per follower as of the last flush (for the progress bar)."""
+        return {agent: self._share(self.window.visits[i]) for i, agent in enumerate(self.agent_ids)}
+
+    def _section(self, totals: _Totals, i: int) -> dict:
+        visits = totals.visits[i].reshape(self.n_distance, self.n_angle)
+        steps = max(totals.steps, 1)
+        return {
+            "steps": int(totals.steps),
+            "visits": visits.tolist(),
+            **histogram_shares(visits),
+            "time_in_band": float(totals.in_band[i]) / steps,
+            "mean_reward": float(totals.reward[i]) / steps,
+            "mean_abs_distance_error_m": float(totals.abs_distance[i]) / steps,
+            "mean_abs_angular_error_rad": float(totals.abs_angle[i]) / steps,
+        }
+
+    def summary(self, *, wall_time_s: float) -> dict:
+        self.flush()
+        steps_arr = np.asarray(self.samples["steps"])
+        turns = max(self.steps - 2, 1)
+        smooth = self.heading_jerk / turns
+        followers = {}
+        for i, agent in enumerate(self.agent_ids):
+            true_visits = self.all.true_visits[i].reshape(self.n_distance, self.n_angle)
+            followers[agent] = {
+                "window": self._section(self.window, i),
+                "all": self._section(self.all, i),
+                "stabilisation_step": stabilisation_step(steps_arr, np.asarray(self.samples[f"{agent}/stable_share_3x3"])),
+                "losses": int(self.losses[i]),
+                "collisions": int(self.collisions[i]),
+                "smoothness": float(smooth[i + 1]),
+                "smoothness_ratio_to_leader": float(smooth[i + 1] / smooth[0]) if smooth[0] > 0 else None,
+                "ground_truth": {"all": {"visits": true_visits.tolist(), **histogram_shares(true_visits)}},
+            }
+        return {
+            "steps": int(self.steps),
+            "wall_time_s": float(wall_time_s),
+            "steps_per_second": float(self.steps / wall_time_s) if wall_time_s > 0 else None,
+            "window_steps": int(self.window.steps),
+            "stabilisation_window_steps": int(self.stable_chunks * self.chunk),
+            "leader_smoothness": float(smooth[0]),
+            "followers": followers,
+        }
