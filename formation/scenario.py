@@ -162,12 +162,21 @@ class Run(_Frozen):
     """Seed of every random generator in the run."""
     window: int = Field(100_000, ge=1)
     """Trailing window (steps) for the windowed metrics."""
+    stabilisation_window: int = Field(10_000, ge=1)
+    """Window (steps) of the 3x3 share whose staying >= 95 % defines the stabilisation step."""
     log_interval: int = Field(1_000, ge=1)
     """Steps between metric samples (curves, progress bar)."""
     record_interval: int = Field(200, ge=0)
     """Steps between rerun recording frames (0 = no recording)."""
     checkpoint_interval: int = Field(100_000, ge=0)
     """Steps between checkpoints (0 = only at the end)."""
+
+
+    @model_validator(mode="after")
+    def _intervals(self) -> Run:
+        if self.checkpoint_interval % self.log_interval:
+            raise ValueError(f"checkpoint_interval {self.checkpoint_interval} must be a multiple of log_interval {self.log_interval}")
+        return self
 
 
 class Scenario(_Frozen):
