@@ -209,6 +209,48 @@ class MetricsTracker:
             "mean_abs_angular_error_rad": float(totals.abs_angle[i]) / steps,
         }
 
+    # -- checkpoints: JSON-able scalars + plain arrays (no pickle); only between chunks -------------
+    _TOTAL_FIELDS = ("visits", "true_visits", "in_band", "reward", "abs_distance", "abs_angle")
+
+    def get_state(self) -> tuple[dict, dict[str, np.ndarray]]:
+        if self.row:
+            raise RuntimeError("metrics can only be checkpointed at a chunk boundary")
+        arrays: dict[str, np.ndarray] = {"losses": self.losses, "collisions": self.collisions, "heading_jerk": self.heading_jerk}
+        if self._last_heading is not None:
+            arrays["last_heading"] = self._last_heading
+        if self._last_turn is not None:
+            arrays["last_turn"] = self._last_turn
+        for label, totals in (("all", self.all), ("window", self.window), ("stable", self.stable)):
+            for name in self._TOTAL_FIELDS:
+                arrays[f"{label}.{name}"] = getattr(totals, name)
+        for label, queue in (("window_q", self._window_chunks), ("stable_q", self._stable_chunks)):
+            for name in self._TOTAL_FIELDS:
+                arrays[f"{label}.{name}"] = np.array([getattr(c, name) for c in queue])
+            arrays[f"{label}.steps"] = np.array([c.steps for c in queue], np.int64)
+        for key, values in self.samples.items():
+            arrays[f"samples.{key}"] = np.asarray(values, dtype=np.int64 if key == "steps" else np.float64)
+        scalars = {"steps": self.steps, "totals_steps": [self.all.steps, self.window.steps, self.stable.steps]}
+        return scalars, arrays
+
+    def set_state(self, scalars: dict, arrays: dict[str, np.ndarray]) -> None:
+        self.row = 0
+        self.steps = int(scalars["steps"])
+        self.losses, self.collisions = arrays["losses"].copy(), arrays["collisions"].copy()
+        self.heading_jerk = arrays["heading_jerk"].copy()
+        self._last_heading = arrays["last_heading"].copy() if "last_heading" in arrays else None
+        self._last_turn = arrays["last_turn"].copy() if "last_turn" in arrays else None
+        for label, totals, steps in zip(("all", "window", "stable"), (self.all, self.window, self.stable), scalars["totals_steps"]):
+            for name in self._TOTAL_FIELDS:
+                setattr(totals, name, arrays[f"{label}.{name}"].copy())
+            totals.steps = int(steps)
+        for label, queue in (("window_q", self._window_chunks), ("stable_q", self._stable_chunks)):
+            queue.clear()
+            for k, steps in enumerate(arrays[f"{label}.steps"]):
+                chunk = _Totals(*(arrays[f"{label}.{name}"][k].copy() for name in self._TOTAL_FIELDS), steps=int(steps))
+                queue.append(chunk)
+        for key in self.samples:
+            self.samples[key] = arrays[f"samples.{key}"].tolist()
+
     def summary(self, *, wall_time_s: float) -> dict:
         self.flush()
         steps_arr = np.asarray(self.samples["steps"])

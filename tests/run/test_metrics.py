@@ -55,3 +55,23 @@ def test_tracker_counts_match_direct_counting():
     # leader turns at a constant rate: zero jerk; followers never turn
     assert summary["leader_smoothness"] == pytest.approx(0.0, abs=1e-12) and f1["smoothness"] == 0.0
     assert len(tracker.samples["steps"]) == steps // 50
+
+
+def test_tracker_state_round_trip_continues_identically():
+    rng = np.random.default_rng(5)
+    rows = [(rng.integers(0, 81, 2), rng.random(2) < 0.5, rng.random(2), rng.random(3)) for _ in range(300)]
+
+    def feed(tracker, part):
+        for s, band, r, h in part:
+            tracker.record(s, s, band, r, r, r, band, ~band, h)
+
+    make = lambda: MetricsTracker(["a", "b"], 9, 9, chunk=50, window=100, stabilisation_window=50)
+    straight = make()
+    feed(straight, rows)
+    first = make()
+    feed(first, rows[:150])
+    scalars, arrays = first.get_state()
+    second = make()
+    second.set_state(scalars, arrays)
+    feed(second, rows[150:])
+    assert second.summary(wall_time_s=1.0) == straight.summary(wall_time_s=1.0)
