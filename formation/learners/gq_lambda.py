@@ -165,51 +165,52 @@ class GQLambda:
             theta_phi += theta[i] * v
         delta = reward + gamma * theta_phi_bar - theta_phi
 
-        # e ← ρ e + I φ
-        if rho == 0.0:
-            e.clear()
-        elif rho != 1.0:
-            for i in e:
-                e[i] *= rho
-        for i, v in phi:
-            e[i] = e.get(i, 0.0) + interest * v
-
-        # wᵀe and wᵀφ, both with the old w (used by the θ and w lines)
-        w_e = 0.0
-        for i, v in e.items():
-            w_e += w[i] * v
-        w_phi = 0.0
-        for i, v in phi:
-            w_phi += w[i] * v
-
-        # θ ← θ + α (δ e − γ (1−λ)(wᵀe) φ̄)
-        # w ← w + αη (δ e − (wᵀφ) φ)
+        # The remaining lines run as ONE pass over the stored trace entries; each entry goes
+        # through them in SPEC order. φ's entries are taken out first and done after the pass,
+        # so every index is visited once and all reads of w see the old w.
         a_delta = self.alpha * delta
         b_delta = self.alpha * self.eta * delta
+        decay = gamma * lam
+        threshold = self.trace_threshold
+        if rho == 0.0:
+            e.clear()  # ρ = 0 cuts the old trace (φ is still added below)
+        phi_old = [e.pop(i, 0.0) for i, _ in phi]
+        w_e = 0.0
+        dropped: list[int] = []
         for i, v in e.items():
-            theta[i] += a_delta * v
-            w[i] += b_delta * v
+            v *= rho  # e ← ρ e + I φ          (entries outside φ)
+            w_e += w[i] * v  # wᵀe, old w
+            theta[i] += a_delta * v  # θ ← θ + α (δ e ...
+            w[i] += b_delta * v  # w ← w + αη (δ e ...
+            v *= decay  # e ← γ λ e
+            e[i] = v
+            if -threshold <= v <= threshold:
+                dropped.append(i)
+        w_phi = 0.0
+        for (i, v), old in zip(phi, phi_old):
+            x = rho * old + interest * v  # e ← ρ e + I φ          (φ's entries)
+            w_e += w[i] * x  # wᵀe, old w
+            w_phi += w[i] * v  # wᵀφ, old w
+            theta[i] += a_delta * x  # θ ← θ + α (δ e ...
+            w[i] += b_delta * x  # w ← w + αη (δ e ...
+            x *= decay  # e ← γ λ e
+            e[i] = x
+            if -threshold <= x <= threshold:
+                dropped.append(i)
+        # θ ← θ + α (... − γ (1−λ)(wᵀe) φ̄)
         correction = self.alpha * gamma * (1.0 - lam) * w_e
         if correction != 0.0:
             for i, v in phi_bar:
                 theta[i] -= correction * v
+        # w ← w + αη (... − (wᵀφ) φ)
         w_correction = self.alpha * self.eta * w_phi
         if w_correction != 0.0:
             for i, v in phi:
                 w[i] -= w_correction * v
-
-        # e ← γ λ e   (then drop entries with |e_i| <= trace_threshold)
-        decay = gamma * lam
-        if decay == 0.0:
-            e.clear()
-        else:
-            threshold = self.trace_threshold
-            dropped = []
-            for i, v in e.items():
-                v *= decay
-                e[i] = v
-                if -threshold <= v <= threshold:
-                    dropped.append(i)
-            for i in dropped:
-                del e[i]
+        if dropped:
+            if decay == 0.0:
+                e.clear()
+            else:
+                for i in dropped:
+                    del e[i]
         return delta
