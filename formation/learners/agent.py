@@ -151,20 +151,21 @@ class GQAgent:
             raise ValueError(f"action {action} has behaviour probability 0 in state {s}")
         rho = self._probability(ties, action, cfg.target_epsilon) / behaviour
 
+        bar_idx: list[int] | tuple[int, ...]
+        bar_val: list[float] | tuple[float, ...]
         if terminal:
-            bar_idx: list[int] = []
-            bar_val: list[float] = []
+            bar_idx, bar_val = (), ()
         else:
-            s_next = self.state_index(next_state)  # type: ignore[arg-type]
-            base = s_next * n_actions
-            _, next_ties = max_ties(self._row(s_next).tolist())
-            if cfg.target_epsilon == 0.0:
-                share = 1.0 / len(next_ties)
-                bar_idx = [base + a for a in next_ties]
-                bar_val = [share] * len(next_ties)
-            else:
+            base = self.state_index(next_state) * n_actions  # type: ignore[arg-type]
+            _, next_ties = max_ties(self._row(base // n_actions).tolist())
+            if cfg.target_epsilon != 0.0:
                 bar_idx = list(range(base, base + n_actions))
                 bar_val = [self._probability(next_ties, a, cfg.target_epsilon) for a in range(n_actions)]
+            elif len(next_ties) == 1:
+                bar_idx, bar_val = (base + next_ties[0],), (1.0,)
+            else:
+                bar_idx = [base + a for a in next_ties]
+                bar_val = [1.0 / len(next_ties)] * len(next_ties)
 
         delta = self.learner.learn_sparse(
             (s * n_actions + action,), (1.0,), bar_idx, bar_val, lam, gamma, reward, rho, interest

@@ -20,13 +20,16 @@ def as_sparse(vector: SparseVector | NDArray[np.float64], n_features: int) -> tu
     """`(indices, values)` lists of a sparse `(indices, values)` tuple or a dense 1-D array."""
     if isinstance(vector, tuple):
         indices, values = vector
-        idx = np.asarray(indices, dtype=np.intp).reshape(-1)
-        val = np.asarray(values, dtype=np.float64).reshape(-1)
-        if idx.shape != val.shape:
-            raise ValueError(f"sparse vector has {idx.size} indices but {val.size} values")
-        if idx.size and (idx.min() < 0 or idx.max() >= n_features):
+        idx = np.asarray(indices)
+        val = np.asarray(values, dtype=np.float64)
+        if idx.ndim != 1 or idx.shape != val.shape:
+            raise ValueError(f"sparse vector needs 1-D indices and values of equal length, got {idx.shape}, {val.shape}")
+        if idx.size and idx.dtype.kind not in "iu":
+            raise ValueError(f"sparse vector indices must be integers, got dtype {idx.dtype}")
+        idx_list = idx.tolist()
+        if idx_list and (min(idx_list) < 0 or max(idx_list) >= n_features):
             raise ValueError(f"sparse vector index outside [0, {n_features})")
-        return idx.tolist(), val.tolist()
+        return idx_list, val.tolist()
     dense = np.asarray(vector, dtype=np.float64)
     if dense.shape != (n_features,):
         raise ValueError(f"dense feature vector must have shape ({n_features},), got {dense.shape}")

@@ -134,8 +134,10 @@ def test_constructor_and_inputs_are_checked() -> None:
         GQLambda(3, -0.1, 1.0)
     with pytest.raises(ValueError, match="outside"):
         as_sparse(([5], [1.0]), 5)
-    with pytest.raises(ValueError, match="values"):
+    with pytest.raises(ValueError, match="equal length"):
         as_sparse(([1, 2], [1.0]), 5)
+    with pytest.raises(ValueError, match="integers"):
+        as_sparse(([1.0], [1.0]), 5)
     with pytest.raises(ValueError, match="dense"):
         as_sparse(np.zeros(4), 5)
     assert as_sparse(np.array([0.0, 2.0, 0.0, -1.0]), 4) == ([1, 3], [2.0, -1.0])
