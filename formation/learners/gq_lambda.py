@@ -23,12 +23,16 @@ def as_sparse(vector: SparseVector | NDArray[np.float64], n_features: int) -> tu
         idx = np.asarray(indices)
         val = np.asarray(values, dtype=np.float64)
         if idx.ndim != 1 or idx.shape != val.shape:
-            raise ValueError(f"sparse vector needs 1-D indices and values of equal length, got {idx.shape}, {val.shape}")
+            raise ValueError(
+                f"sparse vector needs 1-D indices and values of equal length, got {idx.shape}, {val.shape}"
+            )
         if idx.size and idx.dtype.kind not in "iu":
             raise ValueError(f"sparse vector indices must be integers, got dtype {idx.dtype}")
         idx_list = idx.tolist()
         if idx_list and (min(idx_list) < 0 or max(idx_list) >= n_features):
             raise ValueError(f"sparse vector index outside [0, {n_features})")
+        if len(set(idx_list)) != len(idx_list):
+            raise ValueError("sparse vector indices must be unique")
         return idx_list, val.tolist()
     dense = np.asarray(vector, dtype=np.float64)
     if dense.shape != (n_features,):

@@ -136,6 +136,8 @@ def test_constructor_and_inputs_are_checked() -> None:
         as_sparse(([5], [1.0]), 5)
     with pytest.raises(ValueError, match="equal length"):
         as_sparse(([1, 2], [1.0]), 5)
+    with pytest.raises(ValueError, match="unique"):
+        as_sparse(([1, 1], [1.0, 2.0]), 5)
     with pytest.raises(ValueError, match="integers"):
         as_sparse(([1.0], [1.0]), 5)
     with pytest.raises(ValueError, match="dense"):
