@@ -126,6 +126,14 @@ class GQLambda:
         """Number of stored (non-pruned) trace entries."""
         return len(self._e)
 
+    def set_traces(self, dense: ArrayLike) -> None:
+        """Replace e by a dense 1-D array (the inverse of `traces()`, for checkpoints)."""
+        values = np.asarray(dense, dtype=np.float64)
+        if values.shape != (self.n_features,):
+            raise ValueError(f"traces must have shape ({self.n_features},), got {values.shape}")
+        nonzero = np.flatnonzero(values)
+        self._e = dict(zip(nonzero.tolist(), values[nonzero].tolist()))
+
     def reset_traces(self) -> None:
         """e ← 0 (episode start)."""
         self._e.clear()

@@ -143,3 +143,16 @@ def test_constructor_and_inputs_are_checked() -> None:
     with pytest.raises(ValueError, match="dense"):
         as_sparse(np.zeros(4), 5)
     assert as_sparse(np.array([0.0, 2.0, 0.0, -1.0]), 4) == ([1, 3], [2.0, -1.0])
+
+
+def test_set_traces_inverts_traces():
+    import numpy as np
+
+    from formation.learners import GQLambda
+
+    learner = GQLambda(10, 0.1, 1.0)
+    for step in range(5):
+        learner.learn(((step,), (1.0,)), ((step + 1,), (1.0,)), 0.9, 0.9, 1.0, 1.0)
+    copy = GQLambda(10, 0.1, 1.0)
+    copy.set_traces(learner.traces())
+    assert np.array_equal(copy.traces(), learner.traces()) and copy.n_active_traces == learner.n_active_traces
