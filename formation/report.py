@@ -1,0 +1,273 @@
+"""Figures of a formation run: `heatmaps.png` and `curves.png` (the only module importing matplotlib).
+
+Figures are drawn on `matplotlib.figure.Figure` with the Agg canvas: no pyplot, no global
+backend switch, no display. Both drawing functions return the path they wrote.
+
+`draw_heatmaps` draws the tiles as an **even grid** (like the poster's Fig. 4): every tile has
+the same size on screen and the tick labels give the real (uneven, log-spaced) tile edges.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import LogNorm
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+from matplotlib.ticker import FuncFormatter
+
+SHARE_FLOOR = 1e-4
+"""Share at the bottom of the heatmap colour scale (1.0 is the top); smaller shares get the bottom colour."""
+POSTER_SHARE_3X3 = 0.987
+"""The poster's 3x3-block share after ~1.3 M steps, drawn as a reference line on the share curve."""
+FOLLOWER_COLORS = ("tab:blue", "tab:green", "tab:purple", "tab:cyan", "tab:brown", "tab:pink")
+"""Per-follower line colours, cycled (the same hues as the rerun recording)."""
+CURVE_METRICS = ("reward", "abs_distance_error", "abs_angular_error", "share_3x3")
+"""Per-follower series `draw_curves` plots, one panel each (see its docstring)."""
+DPI = 150
+"""Resolution of the written PNGs."""
+
+
+# --------------------------------------------------------------------------- pure helpers
+
+
+def cell_shares(visits: np.ndarray) -> np.ndarray:
+    """Share of all visits in each cell (all zeros if nothing was visited)."""
+    visits = np.asarray(visits, dtype=np.float64)
+    total = visits.sum()
+    return visits / total if total > 0 else np.zeros_like(visits)
+
+
+def format_percent(share: float) -> str:
+    """Cell label of a visited cell: "74.2", "<0.1" below 0.1 %, "100" for (almost) all."""
+    percent = 100.0 * share
+    if percent < 0.1:
+        return "<0.1"
+    if percent >= 99.95:
+        return "100"
+    return f"{percent:.1f}"
+
+
+def cell_labels(visits: np.ndarray) -> np.ndarray:
+    """(n_d, n_a) strings: each visited cell's % of all visits, "" where never visited."""
+    visits = np.asarray(visits)
+    shares = cell_shares(visits)
+    labels = np.full(visits.shape, "", dtype=object)
+    for index in zip(*np.nonzero(visits > 0)):
+        labels[index] = format_percent(float(shares[index]))
+    return labels
+
+
+def format_edge(value: float) -> str:
+    """Tick label of a tile edge: at most one decimal, no trailing ".0", no "-0"."""
+    text = f"{value:.1f}".rstrip("0").rstrip(".")
+    return "0" if text in ("-0", "") else text
+
+
+def edge_ticks(edges: np.ndarray, n_tiles: int, scale: float) -> tuple[np.ndarray, list[str]]:
+    """Even-grid tick positions and labels for `n_tiles` tiles.
+
+    `edges` are either all n + 1 edges (outer ones included) or the n - 1 inner edges, in SI
+    units; `scale` converts them to the plotted unit (100 for cm, 180/pi for degrees).
+    """
+    edges = np.asarray(edges, dtype=np.float64)
+    if len(edges) == n_tiles + 1:
+        positions = np.arange(n_tiles + 1)
+    elif len(edges) == n_tiles - 1:
+        positions = np.arange(1, n_tiles)
+    else:
+        raise ValueError(f"{len(edges)} edges do not fit {n_tiles} tiles (need {n_tiles + 1} or {n_tiles - 1})")
+    return positions, [format_edge(v * scale) for v in edges]
+
+
+def moving_average(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over the last `window` samples (fewer at the start); NaNs are skipped."""
+    values = np.asarray(values, dtype=np.float64)
+    finite = np.isfinite(values)
+    total = np.cumsum(np.where(finite, values, 0.0))
+    count = np.cumsum(finite)
+    window = max(int(window), 1)
+    total[window:] = total[window:] - total[:-window].copy()
+    count[window:] = count[window:] - count[:-window].copy()
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+def _natural_key(text: str) -> list:
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", text)]
+
+
+def _save(figure: Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    FigureCanvasAgg(figure)
+    figure.savefig(path, dpi=DPI)
+    return path
+
+
+# --------------------------------------------------------------------------- heatmaps
+
+
+def draw_heatmaps(
+    visits: dict[str, np.ndarray],
+    distance_edges: np.ndarray,
+    angle_edges: np.ndarray,
+    path: str | Path,
+    *,
+    title: str | None = None,
+) -> Path:
+    """One panel per follower: its state-visit distribution on a log colour scale (poster Fig. 4).
+
+    `visits[agent]` is a (n_distance, n_angle) count array; `distance_edges` (m) and
+    `angle_edges` (rad) are the tile edges (n + 1 with the outer ones, or the n - 1 inner ones).
+    x = distance error (cm), y = angular error (deg, positive = robot in front to the left).
+    Visited cells are labelled with their %; never-visited cells stay white; the optimal
+    (central) cell and its 3x3 block are outlined.
+    """
+    agents = sorted(visits, key=_natural_key)
+    if not agents:
+        raise ValueError("no follower visits to draw")
+    n_cols = min(len(agents), 4)
+    n_rows = math.ceil(len(agents) / n_cols)
+    figure = Figure(figsize=(3.3 * n_cols + 1.1, 3.5 * n_rows + (0.45 if title else 0.1)), layout="constrained")
+    axes = figure.subplots(n_rows, n_cols, squeeze=False)
+    cmap = colormaps["turbo"].with_extremes(bad="white", under=colormaps["turbo"](0.0))
+    norm = LogNorm(vmin=SHARE_FLOOR, vmax=1.0)
+    mesh = None
+    for ax, agent in zip(axes.flat, agents):
+        mesh = _heatmap_panel(ax, agent, np.asarray(visits[agent]), distance_edges, angle_edges, cmap, norm)
+    for ax in list(axes.flat)[len(agents) :]:
+        ax.set_visible(False)
+    colorbar = figure.colorbar(mesh, ax=axes, shrink=0.85 if n_rows == 1 else 0.6, pad=0.02, aspect=25)
+    colorbar.set_ticks([1e-4, 1e-3, 1e-2, 1e-1, 1.0], labels=["0.01 %", "0.1 %", "1 %", "10 %", "100 %"])
+    colorbar.set_label("share of steps (log scale; white = never visited)", fontsize=9)
+    colorbar.ax.tick_params(labelsize=8)
+    if title:
+        figure.suptitle(title, fontsize=12)
+    return _save(figure, path)
+
+
+def _heatmap_panel(ax, agent, visits, distance_edges, angle_edges, cmap, norm):
+    n_d, n_a = visits.shape
+    shares = cell_shares(visits)
+    masked = np.ma.masked_where(visits.T <= 0, shares.T)  # rows = angle, columns = distance
+    mesh = ax.pcolormesh(
+        np.arange(n_d + 1), np.arange(n_a + 1), masked, cmap=cmap, norm=norm, edgecolors="0.88", linewidth=0.4
+    )
+    font = min(8.0, 62.0 / max(n_d, n_a))
+    for (i_d, i_a), text in np.ndenumerate(cell_labels(visits)):
+        if text:
+            r, g, b, _ = cmap(norm(max(shares[i_d, i_a], SHARE_FLOOR)))
+            dark = 0.299 * r + 0.587 * g + 0.114 * b < 0.5
+            ax.text(i_d + 0.5, i_a + 0.5, text, ha="center", va="center", fontsize=font, color="white" if dark else "black")
+    c_d, c_a = n_d // 2, n_a // 2
+    ax.add_patch(Rectangle((c_d - 1, c_a - 1), 3, 3, fill=False, edgecolor="black", linewidth=1.2, linestyle=(0, (4, 2))))
+    ax.add_patch(Rectangle((c_d, c_a), 1, 1, fill=False, edgecolor="black", linewidth=2.0))
+    x_pos, x_labels = edge_ticks(distance_edges, n_d, 100.0)
+    y_pos, y_labels = edge_ticks(angle_edges, n_a, 180.0 / math.pi)
+    ax.set_xticks(x_pos, x_labels, fontsize=7)
+    ax.set_yticks(y_pos, y_labels, fontsize=7)
+    ax.set_xlim(0, n_d)
+    ax.set_ylim(0, n_a)
+    ax.set_aspect("equal")
+    ax.set_xlabel("distance error (cm)", fontsize=9)
+    ax.set_ylabel("angular error (deg)", fontsize=9)
+    mask = np.zeros_like(visits, dtype=bool)
+    mask[max(c_d - 1, 0) : c_d + 2, max(c_a - 1, 0) : c_a + 2] = True
+    ax.set_title(
+        f"{agent}\noptimal cell {100 * shares[c_d, c_a]:.1f} %   3×3 block {100 * shares[mask].sum():.1f} %",
+        fontsize=9,
+    )
+    return mesh
+
+
+# --------------------------------------------------------------------------- learning curves
+
+
+def _steps_formatter(value: float, _position: int) -> str:
+    for limit, suffix in ((1e6, "M"), (1e3, "k")):
+        if abs(value) >= limit:
+            return f"{value / limit:g}{suffix}"
+    return f"{value:g}"
+
+
+def draw_curves(series: dict[str, np.ndarray], path: str | Path, *, smooth: int | None = None) -> Path:
+    """Learning curves per follower: reward, |distance error|, |angular error|, 3x3 share.
+
+    Expected keys of `series` (1-D arrays of equal length, one sample per metrics chunk, as
+    `formation.metrics.MetricsTracker.samples` holds them):
+      `steps` (env step of each sample; without it the sample index is used),
+      `<agent>/reward` (mean reward of the chunk),
+      `<agent>/abs_distance_error` (mean |distance error|, m; plotted in cm),
+      `<agent>/abs_angular_error` (mean |angular error|, rad; plotted in degrees),
+      `<agent>/share_3x3` (windowed share in the 3x3 block, 0..1; plotted in %),
+      optional `<agent>/share_optimal_cell` (0..1, dotted on the share panel).
+    Missing keys leave their curve out (a panel without data says so); other keys are ignored.
+    Reward and errors are drawn raw (faint) and as a trailing mean over `smooth` samples
+    (default: 1/50 of the run).
+    """
+    agents = sorted(
+        {key.rsplit("/", 1)[0] for key in series if "/" in key and key.rsplit("/", 1)[1] in CURVE_METRICS + ("share_optimal_cell",)},
+        key=_natural_key,
+    )
+    steps = np.asarray(series["steps"], dtype=np.float64) if "steps" in series else None
+    figure = Figure(figsize=(11.0, 7.0), layout="constrained")
+    axes = figure.subplots(2, 2, sharex=True).flat
+    panels = {
+        "reward": (axes[0], "reward (mean per step)", 1.0, True),
+        "abs_distance_error": (axes[1], "|distance error| (cm)", 100.0, True),
+        "abs_angular_error": (axes[2], "|angular error| (deg)", 180.0 / math.pi, True),
+        "share_3x3": (axes[3], "share in 3×3 block (%)", 100.0, False),
+    }
+    for ax, label, _, _ in panels.values():
+        ax.set_ylabel(label, fontsize=9)
+        ax.grid(True, color="0.9", linewidth=0.6)
+        ax.xaxis.set_major_formatter(FuncFormatter(_steps_formatter))
+        ax.tick_params(labelsize=8)
+    for ax in (axes[2], axes[3]):
+        ax.set_xlabel("env step" if steps is not None else "sample", fontsize=9)
+    drawn = {metric: False for metric in panels}
+    for index, agent in enumerate(agents):
+        color = FOLLOWER_COLORS[index % len(FOLLOWER_COLORS)]
+        for metric, (ax, _, scale, smoothed) in panels.items():
+            values = series.get(f"{agent}/{metric}")
+            if values is None or len(values) == 0:
+                continue
+            x, y = _aligned(steps, np.asarray(values, dtype=np.float64) * scale)
+            if smoothed:
+                window = smooth or max(1, len(y) // 50)
+                ax.plot(x, y, color=color, alpha=0.25, linewidth=0.7)
+                ax.plot(x, moving_average(y, window), color=color, linewidth=1.6, label=agent)
+            else:
+                ax.plot(x, y, color=color, linewidth=1.6, label=agent)
+            drawn[metric] = True
+        optimal = series.get(f"{agent}/share_optimal_cell")
+        if optimal is not None and len(optimal):
+            x, y = _aligned(steps, 100.0 * np.asarray(optimal, dtype=np.float64))
+            axes[3].plot(x, y, color=color, linewidth=1.1, linestyle=":")
+            drawn["share_3x3"] = True
+    share_ax = axes[3]
+    poster = share_ax.axhline(100 * POSTER_SHARE_3X3, color="0.4", linewidth=0.9, linestyle="--", label="poster: 98.7 %")
+    share_ax.legend(handles=[poster], loc="lower right", fontsize=8, frameon=False)
+    share_ax.set_ylim(0, 101)
+    for metric, (ax, _, _, _) in panels.items():
+        if not drawn[metric]:
+            ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center", color="0.5")
+    if agents:
+        handles, labels = axes[0].get_legend_handles_labels() if drawn["reward"] else axes[3].get_legend_handles_labels()
+        keep = [(h, lab) for h, lab in zip(handles, labels) if lab in agents]
+        figure.legend(*zip(*keep), loc="outside upper center", ncols=min(len(keep), 6), fontsize=9, frameon=False)
+    return _save(figure, path)
+
+
+def _aligned(steps: np.ndarray | None, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x and y of equal length (a longer steps or values array is cut to the shorter)."""
+    if steps is None:
+        return np.arange(len(values), dtype=np.float64), values
+    n = min(len(steps), len(values))
+    return steps[:n], values[:n]
