@@ -290,6 +290,7 @@ class Recorder:
         self._arena_half_size: float | None = None
         self._body_radius = 0.0
         self._robot_colors: np.ndarray | None = None
+        self._styled: dict[str, object] = {}
         self._closed = False
         if not enabled:
             return
@@ -321,6 +322,17 @@ class Recorder:
             rows = [LEADER_RGB] + [FOLLOWER_RGB[i % len(FOLLOWER_RGB)] for i in range(n_robots - 1)]
             self._robot_colors = np.array(rows[:n_robots], dtype=np.uint8)
         return self._robot_colors
+
+    def _static_once(self, entity: str, key: object, archetype: Any) -> None:
+        """Log the static (style) part of `entity` once, again only if `key` changes.
+
+        Static components apply at every time, so each frame then sends only what moves
+        (positions, strips, pixels): about half the cost of a full archetype per call.
+        """
+        if entity in self._styled and self._styled[entity] == key:
+            return
+        self._rec.log(entity, archetype(), static=True)
+        self._styled[entity] = key
 
     # ----------------------------------------------------------------- logging
 
@@ -354,13 +366,17 @@ class Recorder:
         self._trails.push(poses[:, :2])
         self._body_radius = float(body_radius)
         colors = self._colors_for(len(poses))
+        style = (float(body_radius), tuple(names))
+        self._static_once("world/robots", style, lambda: rr.Points2D.from_fields(
+            radii=body_radius, colors=colors, labels=names, draw_order=10.0))
+        self._static_once("world/headings", style, lambda: rr.LineStrips2D.from_fields(
+            radii=0.004, colors=[[20, 20, 20]], draw_order=11.0))
+        self._static_once("world/trails", style, lambda: rr.LineStrips2D.from_fields(
+            radii=0.0025, colors=colors, draw_order=2.0))
         rec.set_time("step", sequence=int(step))
-        rec.log("world/robots", rr.Points2D(poses[:, :2], radii=body_radius, colors=colors, labels=names, draw_order=10.0))
-        rec.log(
-            "world/headings",
-            rr.LineStrips2D(heading_ticks(poses, body_radius), radii=0.004, colors=[[20, 20, 20]], draw_order=11.0),
-        )
-        rec.log("world/trails", rr.LineStrips2D(self._trails.ordered(), radii=0.0025, colors=colors, draw_order=2.0))
+        rec.log("world/robots", rr.Points2D.from_fields(positions=poses[:, :2]))
+        rec.log("world/headings", rr.LineStrips2D.from_fields(strips=heading_ticks(poses, body_radius)))
+        rec.log("world/trails", rr.LineStrips2D.from_fields(strips=self._trails.ordered()))
 
     def log_cones(
         self,
@@ -382,8 +398,10 @@ class Recorder:
         rr, _ = _rerun()
         radius = self._body_radius if body_radius is None else float(body_radius)
         outlines = cone_outlines(poses, distances, bearings, aperture_rad=aperture_rad, range_m=range_m, body_radius=radius)
+        self._static_once("world/cones", None, lambda: rr.LineStrips2D.from_fields(
+            radii=0.0015, colors=[CONE_RGBA], draw_order=5.0))
         self._rec.set_time("step", sequence=int(step))
-        self._rec.log("world/cones", rr.LineStrips2D(outlines, radii=0.0015, colors=[CONE_RGBA], draw_order=5.0))
+        self._rec.log("world/cones", rr.LineStrips2D.from_fields(strips=outlines))
 
     def log_heatmaps(self, step: int, visits: dict[str, np.ndarray]) -> None:
         """One image per follower of its (n_distance, n_angle) visit counts on a log colour scale."""
@@ -398,7 +416,11 @@ class Recorder:
                 self._heatmap_ids.append(agent_id)
                 self._log_heatmap_outlines(agent_id, *np.shape(counts))
                 new_ids = True
-            rec.log(f"heatmaps/{agent_id}", rr.Image(heatmap_image(counts), color_model="RGB"))
+            image = heatmap_image(counts)
+            height, width = image.shape[:2]
+            self._static_once(f"heatmaps/{agent_id}", (width, height), lambda: rr.Image.from_fields(
+                format=rr.components.ImageFormat(width=width, height=height, color_model="RGB", channel_datatype="U8")))
+            rec.log(f"heatmaps/{agent_id}", rr.Image.from_fields(buffer=image.tobytes()))
         if new_ids:
             self._send_blueprint()
 

@@ -3,6 +3,7 @@
 import math
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pyarrow as pa
@@ -81,6 +82,12 @@ def table(path, entity, static=False):
     return merged if static else merged.sort_by("step")
 
 
+def test_closed_file_has_its_footer(rrd):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the reader warns on a file without footer/manifest
+        RrdReader(rrd).recordings()
+
+
 def test_store_ids_and_entities(rrd):
     [store] = RrdReader(rrd).recordings()
     assert (store.application_id, store.recording_id) == ("formation", "test-run")
@@ -108,13 +115,12 @@ def test_static_world(rrd):
 def test_robot_poses_read_back_equal_logged(rrd):
     robots = table(rrd, "/world/robots")
     assert robots.column("step").to_pylist() == STEPS
-    for step, positions, labels, radii in zip(
-        STEPS, robots.column("Points2D:positions").to_pylist(), robots.column("Points2D:labels").to_pylist(),
-        robots.column("Points2D:radii").to_pylist(),
-    ):
+    for step, positions in zip(STEPS, robots.column("Points2D:positions").to_pylist()):
         np.testing.assert_allclose(positions, poses_at(step)[:, :2], atol=1e-6)
-        assert labels == NAMES
-        assert radii == pytest.approx([BODY])
+    style = table(rrd, "/world/robots", static=True)  # logged once, applies at every step
+    assert style.column("Points2D:labels").to_pylist() == [NAMES]
+    assert style.column("Points2D:radii").to_pylist() == [pytest.approx([BODY])]
+    assert len(style.column("Points2D:colors").to_pylist()[0]) == len(NAMES)
     headings = table(rrd, "/world/headings").column("LineStrips2D:strips").to_pylist()
     tips = np.array(headings[-1])[:, 1]
     last = poses_at(STEPS[-1])
@@ -156,7 +162,8 @@ def decode_shares(rgb: np.ndarray, floor: float = 1e-4) -> np.ndarray:
 def test_heatmap_images_encode_the_log_share(rrd, agent):
     images = table(rrd, f"/heatmaps/{agent}")
     assert images.column("step").to_pylist() == STEPS
-    for step, fmt, buffer in zip(STEPS, images.column("Image:format").to_pylist(), images.column("Image:buffer").to_pylist()):
+    [fmt] = table(rrd, f"/heatmaps/{agent}", static=True).column("Image:format").to_pylist()
+    for step, buffer in zip(STEPS, images.column("Image:buffer").to_pylist()):
         visits = visits_at(step)[agent]
         n_d, n_a = visits.shape
         assert (fmt[0]["width"], fmt[0]["height"]) == (n_d, n_a)
@@ -224,3 +231,25 @@ assert "rerun" not in sys.modules, "rerun imported"
     subprocess.run([sys.executable, "-c", script], check=True)
     assert not (tmp_path / "off.rrd").exists()
 
+
+
+def test_flush_makes_buffered_scalars_readable_before_close(tmp_path):
+    path = tmp_path / "live.rrd"
+    recorder = Recorder(path, recording_id="live", scalar_batch=64)
+    recorder.log_scalars(5, {"follower_1/reward": 0.25})
+    recorder.log_scalars(6, {"follower_1/reward": 0.5})
+    recorder.flush()
+    with pytest.warns(Warning, match="no footer"):  # still open: footer not yet written
+        reward = table(path, "/metrics/follower_1/reward")
+    assert reward.column("step").to_pylist() == [5, 6]
+    assert [v[0] for v in reward.column("Scalars:scalars").to_pylist()] == [0.25, 0.5]
+    recorder.close()
+    assert table(path, "/metrics/follower_1/reward").num_rows == 2  # nothing sent twice
+
+
+def test_robot_count_may_not_change(tmp_path):
+    with Recorder(tmp_path / "n.rrd", recording_id="n") as recorder:
+        recorder.log_robots(0, np.zeros((3, 3)), BODY, NAMES)
+        with pytest.raises(ValueError, match="robot count"):
+            recorder.log_robots(1, np.zeros((2, 3)), BODY, NAMES[:2])
+    assert RrdReader(tmp_path / "n.rrd").recordings()[0].recording_id == "n"
