@@ -4,7 +4,8 @@ Run: `.venv/bin/python benchmarks/recording.py [--robots 5] [--calls 300] [--rou
 Prints the median over rounds of the mean cost per call (µs) for an enabled and a disabled
 recorder, the cost of one full frame (robots + cones + heatmaps + scalars), the file size per
 frame, and the smallest interval (env steps between frames) for which recording stays below
-10 % of a run stepping at `--steps-per-s` (default 10 000 env-steps/s).
+10 % of a run stepping at `--steps-per-s` (default 10 000 env-steps/s), and the
+overhead of the default `RecordSchedule` (metrics every 1000 steps, world in bursts).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from formation.recording import Recorder
+from formation.recording import RecordSchedule, Recorder
 
 BEARINGS = np.radians([-17, -49, -90, -153, 153, 90, 49, 17])
 
@@ -94,6 +95,13 @@ def main() -> None:
     print(f"open {open_ms:.1f} ms, close (flush + footer) {close_ms:.1f} ms, file {size_kb / frames:.2f} KiB per frame")
     step_us = 1e6 / args.steps_per_s
     interval = math.ceil(frame / (args.budget * step_us))
+    schedule = RecordSchedule()
+    metrics = enabled["log_heatmaps"] + enabled["log_scalars"]
+    world = enabled["log_robots"] + enabled["log_cones"]
+    per_step = metrics / schedule.metrics_every + world * schedule.world_burst / schedule.world_every
+    print(f"default RecordSchedule(metrics_every={schedule.metrics_every}, world_every={schedule.world_every}, "
+          f"world_burst={schedule.world_burst}): {per_step:.2f} µs per env step = "
+          f"{per_step / (1e6 / args.steps_per_s):.1%} of a {args.steps_per_s:.0f} steps/s run")
     print(f"at {args.steps_per_s:.0f} env-steps/s ({step_us:.0f} µs/step), a {args.budget:.0%} budget allows one full "
           f"frame every {interval} steps; recording overhead at interval {interval}: "
           f"{frame / (interval * step_us):.1%}, at 200: {frame / (200 * step_us):.1%}, at 1000: {frame / (1000 * step_us):.1%}")

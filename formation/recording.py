@@ -23,6 +23,7 @@ Entity paths (time line `step`, a sequence):
 from __future__ import annotations
 
 import importlib
+from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -147,16 +148,23 @@ def log_share_position(visits: np.ndarray, floor: float = SHARE_FLOOR) -> np.nda
     return position
 
 
+_TURBO_LUT = turbo_rgb(np.linspace(0.0, 1.0, 256))
+"""Turbo at 256 evenly spaced positions: heatmap colours by table look-up."""
+
+
 def heatmap_image(visits: np.ndarray, floor: float = SHARE_FLOOR) -> np.ndarray:
     """RGB image (n_angle, n_distance, 3) uint8 of a (n_distance, n_angle) visit histogram.
 
     Columns are distance tiles (left = most negative error), rows are angle tiles with the most
     positive (leftward) angular error at the top, like `report.draw_heatmaps`. Colour = Turbo of
-    the log10 share on [floor, 1]; never-visited cells are white.
+    the log10 share on [floor, 1] (256 levels); never-visited cells are white.
     """
     position = log_share_position(visits, floor)
-    rgb = turbo_rgb(np.nan_to_num(position))
-    rgb[np.isnan(position)] = 255
+    visited = ~np.isnan(position)
+    index = np.zeros(position.shape, dtype=np.intp)
+    index[visited] = np.rint(position[visited] * 255)
+    rgb = _TURBO_LUT[index]
+    rgb[~visited] = 255
     return np.ascontiguousarray(rgb.transpose(1, 0, 2)[::-1])
 
 
@@ -171,6 +179,7 @@ class TrailBuffer:
             raise ValueError(f"trail length must be >= 1, got {length}")
         self._ring = np.zeros((n_robots, length, 2))
         self._ordered = np.zeros_like(self._ring)
+        self._restart = np.zeros(n_robots, dtype=bool)
         self._head = 0
         self._count = 0
 
@@ -179,8 +188,25 @@ class TrailBuffer:
         """Number of robots the buffer was built for."""
         return self._ring.shape[0]
 
+    def clear(self) -> None:
+        """Forget every robot's trail (the next push starts new trails)."""
+        self._head = 0
+        self._count = 0
+        self._restart[:] = False
+
+    def restart(self, robot: int) -> None:
+        """Make one robot's trail start afresh at its next position (e.g. after a re-placement).
+
+        The next push fills all of that robot's slots with its new position, so its strip keeps
+        the shared length but has no segment back to where it was.
+        """
+        self._restart[robot] = True
+
     def push(self, positions_xy: np.ndarray) -> None:
         """Append one (n_robots, 2) position row, overwriting the oldest when full."""
+        if self._restart.any():
+            self._ring[self._restart] = np.asarray(positions_xy)[self._restart, None, :]
+            self._restart[:] = False
         self._ring[:, self._head] = positions_xy
         self._head = (self._head + 1) % self._ring.shape[1]
         self._count = min(self._count + 1, self._ring.shape[1])
@@ -205,6 +231,38 @@ class _ScalarSeries:
         self.steps = np.zeros(capacity, dtype=np.int64)
         self.values = np.zeros(capacity, dtype=np.float64)
         self.count = 0
+
+
+# --------------------------------------------------------------------------- schedule
+
+
+@dataclass(frozen=True, slots=True)
+class RecordSchedule:
+    """When to record: metrics at a steady interval, the world in short bursts of consecutive steps.
+
+    Robots move up to 0.13 m/s, so one world frame every few hundred steps is a slide show;
+    bursts of consecutive steps give smooth animation and trails at a small average cost.
+    Defaults keep recording near 5 % of a 10 000 steps/s run (benchmarks/recording.py).
+    """
+
+    metrics_every: int = 1_000
+    """Env steps between scalar + heatmap frames (0 = never)."""
+    world_every: int = 20_000
+    """Env steps between the starts of two world bursts (robots, trails, cones; 0 = never)."""
+    world_burst: int = 200
+    """Consecutive env steps recorded in each world burst."""
+
+    def metrics_due(self, step: int) -> bool:
+        """True if scalars and heatmaps should be logged at `step`."""
+        return self.metrics_every > 0 and step % self.metrics_every == 0
+
+    def world_due(self, step: int) -> bool:
+        """True if robots and cones should be logged at `step`."""
+        return self.world_every > 0 and step % self.world_every < self.world_burst
+
+    def burst_starts(self, step: int) -> bool:
+        """True on the first step of a world burst (clear the trails there)."""
+        return self.world_every > 0 and step % self.world_every == 0
 
 
 # --------------------------------------------------------------------------- blueprint
@@ -377,6 +435,15 @@ class Recorder:
         rec.log("world/robots", rr.Points2D.from_fields(positions=poses[:, :2]))
         rec.log("world/headings", rr.LineStrips2D.from_fields(strips=heading_ticks(poses, body_radius)))
         rec.log("world/trails", rr.LineStrips2D.from_fields(strips=self._trails.ordered()))
+
+    def clear_trails(self, robot: int | None = None) -> None:
+        """Forget all trails (e.g. at the start of a recording burst), or restart one robot's."""
+        if not self.enabled or self._trails is None:
+            return
+        if robot is None:
+            self._trails.clear()
+        else:
+            self._trails.restart(robot)
 
     def log_cones(
         self,

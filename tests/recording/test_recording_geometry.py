@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from formation.recording import (
+    RecordSchedule,
     TrailBuffer,
     closed_loop,
     cone_outlines,
@@ -116,5 +117,34 @@ def test_heatmap_image_orientation_and_white_unvisited():
     white = np.all(image == 255, axis=-1)
     assert white.sum() == 81 - 2
     # rows = angle, most positive at the top; columns = distance
-    np.testing.assert_array_equal(image[0, 5], turbo_rgb(1 + math.log10(0.9) / 4))
-    np.testing.assert_array_equal(image[8, 0], turbo_rgb(1 + math.log10(0.1) / 4))
+    # 256-level look-up: within 3 of the exact colour per channel
+    np.testing.assert_allclose(image[0, 5], turbo_rgb(1 + math.log10(0.9) / 4), atol=3)
+    np.testing.assert_allclose(image[8, 0], turbo_rgb(1 + math.log10(0.1) / 4), atol=3)
+    assert not np.array_equal(image[0, 5], image[8, 0])
+
+
+def test_trail_restart_drops_one_robots_history_only():
+    trail = TrailBuffer(n_robots=2, length=4)
+    for k in range(3):
+        trail.push(np.array([[k, 0.0], [k, 1.0]]))
+    trail.restart(1)
+    trail.push(np.array([[3.0, 0.0], [9.0, 9.0]]))  # robot 1 re-placed far away
+    ordered = trail.ordered()
+    np.testing.assert_array_equal(ordered[0], [[0, 0], [1, 0], [2, 0], [3, 0]])
+    np.testing.assert_array_equal(ordered[1], np.full((4, 2), 9.0))  # no segment back to the old place
+    trail.clear()
+    assert trail.ordered().shape == (2, 0, 2)
+    trail.push(np.array([[5.0, 5.0], [6.0, 6.0]]))
+    np.testing.assert_array_equal(trail.ordered(), [[[5, 5]], [[6, 6]]])
+
+
+def test_record_schedule_bursts_and_interval():
+    schedule = RecordSchedule(metrics_every=100, world_every=1000, world_burst=3)
+    steps = range(0, 2500)
+    assert [s for s in steps if schedule.world_due(s)] == [0, 1, 2, 1000, 1001, 1002, 2000, 2001, 2002]
+    assert [s for s in steps if schedule.burst_starts(s)] == [0, 1000, 2000]
+    assert sum(schedule.metrics_due(s) for s in steps) == 25
+    off = RecordSchedule(metrics_every=0, world_every=0)
+    assert not any(off.world_due(s) or off.metrics_due(s) or off.burst_starts(s) for s in steps)
+    with pytest.raises(AttributeError):
+        schedule.world_burst = 5  # frozen

@@ -253,3 +253,19 @@ def test_robot_count_may_not_change(tmp_path):
         with pytest.raises(ValueError, match="robot count"):
             recorder.log_robots(1, np.zeros((2, 3)), BODY, NAMES[:2])
     assert RrdReader(tmp_path / "n.rrd").recordings()[0].recording_id == "n"
+
+
+def test_clear_trails_in_the_file(tmp_path):
+    path = tmp_path / "trails.rrd"
+    with Recorder(path, recording_id="trails", trail_length=10) as recorder:
+        recorder.clear_trails()  # before any pose: a no-op
+        for step in range(3):
+            recorder.log_robots(step, poses_at(step), BODY, NAMES)
+        recorder.clear_trails()
+        recorder.log_robots(100, poses_at(100), BODY, NAMES)
+        recorder.clear_trails(robot=2)
+        recorder.log_robots(101, poses_at(101), BODY, NAMES)
+    trails = table(path, "/world/trails").column("LineStrips2D:strips").to_pylist()
+    assert [len(frame[0]) for frame in trails] == [1, 2, 3, 1, 2]
+    np.testing.assert_allclose(trails[-1][0], [poses_at(100)[0, :2], poses_at(101)[0, :2]], atol=1e-6)
+    np.testing.assert_allclose(trails[-1][2], [poses_at(101)[2, :2]] * 2, atol=1e-6)
