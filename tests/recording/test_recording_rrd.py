@@ -130,9 +130,9 @@ def test_robot_poses_read_back_equal_logged(rrd):
 def test_trails_hold_the_last_k_recorded_positions(rrd):
     trails = table(rrd, "/world/trails").column("LineStrips2D:strips").to_pylist()
     assert [len(frame[0]) for frame in trails] == [min(k + 1, TRAIL) for k in range(len(STEPS))]
-    last = np.array(trails[-1])  # (robots, TRAIL, 2)
-    expected = np.stack([poses_at(s)[:, :2] for s in STEPS[-TRAIL:]], axis=1)
-    np.testing.assert_allclose(last, expected, atol=1e-6)
+    for k, frame in enumerate(trails):  # every frame, not only the last: no aliasing of the ring buffer
+        expected = np.stack([poses_at(s)[:, :2] for s in STEPS[max(0, k + 1 - TRAIL) : k + 1]], axis=1)
+        np.testing.assert_allclose(np.array(frame), expected, atol=1e-6)
 
 
 def test_only_active_cones_are_drawn(rrd):
@@ -269,3 +269,23 @@ def test_clear_trails_in_the_file(tmp_path):
     assert [len(frame[0]) for frame in trails] == [1, 2, 3, 1, 2]
     np.testing.assert_allclose(trails[-1][0], [poses_at(100)[0, :2], poses_at(101)[0, :2]], atol=1e-6)
     np.testing.assert_allclose(trails[-1][2], [poses_at(101)[2, :2]] * 2, atol=1e-6)
+
+
+def test_logged_arrays_are_copied_not_aliased(tmp_path):
+    """The env may reuse its pose/visit arrays in place: what was logged must not change."""
+    path = tmp_path / "alias.rrd"
+    poses = poses_at(0)
+    counts = {"follower_1": np.ones((9, 9), dtype=np.int64)}
+    with Recorder(path, recording_id="alias") as recorder:
+        recorder.log_robots(0, poses, BODY, NAMES)
+        recorder.log_heatmaps(0, counts)
+        poses[:] = 9.0
+        counts["follower_1"][:] = 0
+        counts["follower_1"][0, 0] = 1
+        recorder.log_robots(1, poses, BODY, NAMES)
+        recorder.log_heatmaps(1, counts)
+    positions = table(path, "/world/robots").column("Points2D:positions").to_pylist()
+    np.testing.assert_allclose(positions[0], poses_at(0)[:, :2], atol=1e-6)
+    np.testing.assert_allclose(positions[1], np.full((3, 2), 9.0))
+    first, second = [bytes(b[0]) for b in table(path, "/heatmaps/follower_1").column("Image:buffer").to_pylist()]
+    assert first != second and first.count(255) < second.count(255)
