@@ -5,7 +5,8 @@ Prints the median over rounds of the mean cost per call (µs) for an enabled and
 recorder, the cost of one full frame (robots + cones + heatmaps + scalars), the file size per
 frame, and the smallest interval (env steps between frames) for which recording stays below
 10 % of a run stepping at `--steps-per-s` (default 10 000 env-steps/s), and the
-overhead of the default `RecordSchedule` (metrics every 1000 steps, world in bursts).
+overhead of the default `RecordSchedule` (metrics every 1000 steps, world in bursts), and the
+time `report.draw_heatmaps` / `report.draw_curves` take for a 4-follower run.
 """
 
 from __future__ import annotations
@@ -60,6 +61,28 @@ def per_call_us(fn, n_calls: int, rounds: int, start: int) -> float:
     return statistics.median(results)
 
 
+def figure_seconds(tmp: Path, rng: np.random.Generator, repeats: int = 3) -> tuple[float, float]:
+    """Median wall time of draw_heatmaps (4 followers, 9x9) and draw_curves (4 x 1300 samples)."""
+    from formation.report import draw_curves, draw_heatmaps
+
+    visits = {f"follower_{i}": rng.integers(0, 1000, (9, 9)) * (rng.random((9, 9)) < 0.6) for i in range(1, 5)}
+    edges_d, edges_a = np.linspace(-0.06, 0.06, 10), np.linspace(-math.pi / 2, math.pi / 2, 10)
+    steps = np.arange(1, 1301) * 1000
+    series = {"steps": steps}
+    for i in range(1, 5):
+        for metric in ("reward", "abs_distance_error", "abs_angular_error", "share_3x3"):
+            series[f"follower_{i}/{metric}"] = rng.random(len(steps))
+    heat, curves = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        draw_heatmaps(visits, edges_d, edges_a, tmp / "heatmaps.png")
+        heat.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        draw_curves(series, tmp / "curves.png")
+        curves.append(time.perf_counter() - t0)
+    return statistics.median(heat), statistics.median(curves)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", type=int, default=5, help="leader + followers")
@@ -84,6 +107,7 @@ def main() -> None:
         size_kb = path.stat().st_size / 1024
         off = Recorder(Path(tmp) / "off.rrd", recording_id="off", enabled=False)
         disabled = {name: per_call_us(fn, args.calls, args.rounds, 0) for name, fn in calls(off, s).items()}
+        heat_s, curves_s = figure_seconds(Path(tmp), np.random.default_rng(1))
     followers = args.robots - 1
     print(f"Recorder cost per call, {args.robots} robots ({followers} followers, 9x9 heatmaps, "
           f"{len(s['scalars'])} scalars/frame), median of {args.rounds} rounds x {args.calls} calls")
@@ -105,6 +129,7 @@ def main() -> None:
     print(f"at {args.steps_per_s:.0f} env-steps/s ({step_us:.0f} µs/step), a {args.budget:.0%} budget allows one full "
           f"frame every {interval} steps; recording overhead at interval {interval}: "
           f"{frame / (interval * step_us):.1%}, at 200: {frame / (200 * step_us):.1%}, at 1000: {frame / (1000 * step_us):.1%}")
+    print(f"report figures (median of 3): draw_heatmaps 4x(9x9) {heat_s:.2f} s, draw_curves 4x1300 samples {curves_s:.2f} s")
 
 
 if __name__ == "__main__":

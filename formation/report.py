@@ -179,10 +179,8 @@ def _heatmap_panel(ax, agent, visits, distance_edges, angle_edges, cmap, norm):
     ax.set_ylabel("angular error (deg)", fontsize=9)
     mask = np.zeros_like(visits, dtype=bool)
     mask[max(c_d - 1, 0) : c_d + 2, max(c_a - 1, 0) : c_a + 2] = True
-    ax.set_title(
-        f"{agent}\noptimal cell {100 * shares[c_d, c_a]:.1f} %   3×3 block {100 * shares[mask].sum():.1f} %",
-        fontsize=9,
-    )
+    optimal, block = (format_percent(v) if v > 0 else "0" for v in (shares[c_d, c_a], shares[mask].sum()))
+    ax.set_title(f"{agent}\noptimal cell {optimal} %   3×3 block {block} %", fontsize=9)
     return mesh
 
 
