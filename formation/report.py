@@ -121,6 +121,17 @@ def draw_heatmaps(
     *,
     title: str | None = None,
 ) -> Path:
+    """Write `heatmap_figure(...)` as a PNG to `path` and return the path."""
+    return _save(heatmap_figure(visits, distance_edges, angle_edges, title=title), path)
+
+
+def heatmap_figure(
+    visits: dict[str, np.ndarray],
+    distance_edges: np.ndarray,
+    angle_edges: np.ndarray,
+    *,
+    title: str | None = None,
+) -> Figure:
     """One panel per follower: its state-visit distribution on a log colour scale (poster Fig. 4).
 
     `visits[agent]` is a (n_distance, n_angle) count array; `distance_edges` (m) and
@@ -149,7 +160,7 @@ def draw_heatmaps(
     colorbar.ax.tick_params(labelsize=8)
     if title:
         figure.suptitle(title, fontsize=12)
-    return _save(figure, path)
+    return figure
 
 
 def _heatmap_panel(ax, agent, visits, distance_edges, angle_edges, cmap, norm):
@@ -195,6 +206,11 @@ def _steps_formatter(value: float, _position: int) -> str:
 
 
 def draw_curves(series: dict[str, np.ndarray], path: str | Path, *, smooth: int | None = None) -> Path:
+    """Write `curves_figure(series, smooth=smooth)` as a PNG to `path` and return the path."""
+    return _save(curves_figure(series, smooth=smooth), path)
+
+
+def curves_figure(series: dict[str, np.ndarray], *, smooth: int | None = None) -> Figure:
     """Learning curves per follower: reward, |distance error|, |angular error|, 3x3 share.
 
     Expected keys of `series` (1-D arrays of equal length, one sample per metrics chunk, as
@@ -260,7 +276,7 @@ def draw_curves(series: dict[str, np.ndarray], path: str | Path, *, smooth: int 
         handles, labels = axes[0].get_legend_handles_labels() if drawn["reward"] else axes[3].get_legend_handles_labels()
         keep = [(h, lab) for h, lab in zip(handles, labels) if lab in agents]
         figure.legend(*zip(*keep), loc="outside upper center", ncols=min(len(keep), 6), fontsize=9, frameon=False)
-    return _save(figure, path)
+    return figure
 
 
 def _aligned(steps: np.ndarray | None, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

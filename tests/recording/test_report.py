@@ -11,6 +11,8 @@ from formation.report import (
     cell_shares,
     draw_curves,
     draw_heatmaps,
+    heatmap_figure,
+    curves_figure,
     edge_ticks,
     format_edge,
     format_percent,
@@ -147,3 +149,42 @@ def test_draw_curves_tolerates_missing_keys(tmp_path):
     path = draw_curves(partial, tmp_path / "partial.png")
     assert png_size(path) == (1650, 1050)
     assert png_size(draw_curves({}, tmp_path / "empty.png")) == (1650, 1050)
+
+
+def test_heatmap_figure_texts_outlines_and_ticks_come_from_the_data():
+    rng = np.random.default_rng(5)
+    visits = {"follower_1": rng.integers(0, 30, (9, 9)) * (rng.random((9, 9)) < 0.4), "follower_2": np.eye(9, dtype=int)}
+    visits["follower_1"][4, 4] = 500
+    distance_edges = log_edges(9, 0.06, 0.01)
+    figure = heatmap_figure(visits, distance_edges, log_edges(9, math.pi / 2, math.radians(6)))
+    panels = [ax for ax in figure.axes if ax.get_title()]
+    assert [ax.get_title().splitlines()[0] for ax in panels] == ["follower_1", "follower_2"]
+    for ax, agent in zip(panels, ("follower_1", "follower_2")):
+        counts = visits[agent]
+        drawn = {(round(t.get_position()[0] - 0.5), round(t.get_position()[1] - 0.5)): t.get_text() for t in ax.texts}
+        expected = {(i, j): text for (i, j), text in np.ndenumerate(cell_labels(counts)) if text}
+        assert drawn == expected  # one label per visited cell, at (distance, angle), nowhere else
+        share = counts / counts.sum()
+        assert f"optimal cell {format_percent(share[4, 4])} %" in ax.get_title()
+        assert f"3×3 block {format_percent(share[3:6, 3:6].sum())} %" in ax.get_title()
+        boxes = sorted((p.get_width(), p.get_xy()) for p in ax.patches)
+        assert boxes == [(1, (4, 4)), (3, (3, 3))]  # optimal cell and its 3x3 block
+        assert [t.get_text() for t in ax.get_xticklabels()] == [format_edge(100 * e) for e in distance_edges]
+    # the mesh colours are the data's shares; never-visited cells are masked (drawn white)
+    mesh = panels[1].collections[0]
+    array = mesh.get_array()
+    assert array.mask.sum() == 81 - 9
+    np.testing.assert_allclose(array.compressed(), np.full(9, 1 / 9))
+
+
+def test_curves_figure_plots_the_given_series():
+    series = curve_series(60)
+    figure = curves_figure(series, smooth=5)
+    share_ax = figure.axes[3]
+    lines = [line for line in share_ax.get_lines() if line.get_linestyle() == "-"]
+    np.testing.assert_allclose(lines[0].get_xdata(), series["steps"])
+    np.testing.assert_allclose(lines[0].get_ydata(), 100 * series["follower_1/share_3x3"])
+    reward_lines = figure.axes[0].get_lines()  # raw + smoothed per follower
+    np.testing.assert_allclose(reward_lines[1].get_ydata(), moving_average(series["follower_1/reward"], 5))
+    distance_raw = figure.axes[1].get_lines()[0].get_ydata()
+    np.testing.assert_allclose(distance_raw, 100 * series["follower_1/abs_distance_error"])  # plotted in cm
