@@ -18,6 +18,7 @@ from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import FuncFormatter
 
@@ -273,9 +274,11 @@ def curves_figure(series: dict[str, np.ndarray], *, smooth: int | None = None) -
         if not drawn[metric]:
             ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center", va="center", color="0.5")
     if agents:
-        handles, labels = axes[0].get_legend_handles_labels() if drawn["reward"] else axes[3].get_legend_handles_labels()
-        keep = [(h, lab) for h, lab in zip(handles, labels) if lab in agents]
-        figure.legend(*zip(*keep), loc="outside upper center", ncols=min(len(keep), 6), fontsize=9, frameon=False)
+        handles = [
+            Line2D([], [], color=FOLLOWER_COLORS[i % len(FOLLOWER_COLORS)], linewidth=1.6, label=agent)
+            for i, agent in enumerate(agents)
+        ]
+        figure.legend(handles=handles, loc="outside upper center", ncols=min(len(agents), 6), fontsize=9, frameon=False)
     return figure
 
 

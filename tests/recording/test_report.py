@@ -188,3 +188,10 @@ def test_curves_figure_plots_the_given_series():
     np.testing.assert_allclose(reward_lines[1].get_ydata(), moving_average(series["follower_1/reward"], 5))
     distance_raw = figure.axes[1].get_lines()[0].get_ydata()
     np.testing.assert_allclose(distance_raw, 100 * series["follower_1/abs_distance_error"])  # plotted in cm
+
+
+def test_curves_legend_names_every_follower_even_without_reward():
+    series = {"steps": np.arange(10), "follower_3/abs_angular_error": np.ones(10), "follower_1/share_optimal_cell": np.ones(10)}
+    figure = curves_figure(series)
+    [legend] = figure.legends
+    assert [t.get_text() for t in legend.get_texts()] == ["follower_1", "follower_3"]
