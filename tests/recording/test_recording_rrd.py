@@ -51,9 +51,17 @@ TRACK = np.c_[0.5 * np.cos(np.linspace(0, 2 * math.pi, 60, endpoint=False)), 0.5
 WALLS = np.array([[-1.0, -1.0, 1.0, -1.0], [1.0, -1.0, 1.0, 1.0], [1.0, 1.0, -1.0, 1.0], [-1.0, 1.0, -1.0, -1.0]])
 
 
+@pytest.fixture(scope="module", autouse=True)
+def strict_rerun():
+    """A malformed log call raises instead of warning (restored afterwards for other test areas)."""
+    previous = rr.strict_mode()
+    rr.set_strict_mode(True)
+    yield
+    rr.set_strict_mode(previous)
+
+
 @pytest.fixture(scope="module")
-def rrd(tmp_path_factory):
-    rr.set_strict_mode(True)  # a malformed log call raises instead of warning
+def rrd(tmp_path_factory, strict_rerun):
     path = tmp_path_factory.mktemp("rec") / "sub" / "recording.rrd"
     recorder = Recorder(path, recording_id="test-run", trail_length=TRAIL, scalar_batch=BATCH)
     recorder.log_static_world(TRACK, WALLS, 1.0)
