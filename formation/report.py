@@ -288,3 +288,26 @@ def _aligned(steps: np.ndarray | None, values: np.ndarray) -> tuple[np.ndarray, 
         return np.arange(len(values), dtype=np.float64), values
     n = min(len(steps), len(values))
     return steps[:n], values[:n]
+
+
+# --------------------------------------------------------------------------- run folders
+
+
+def draw_run_figures(run_dir: str | Path, *, section: str = "window") -> list[Path]:
+    """Redraw `heatmaps.png` and `curves.png` of a run folder from its metrics.json and curves.npz."""
+    import json
+
+    from formation.scenario import load_scenario
+
+    run_dir = Path(run_dir)
+    scenario = load_scenario(run_dir / "scenario.yaml")
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    coder = scenario.profile().state_coder()
+    visits = {agent: np.asarray(data[section]["visits"]) for agent, data in metrics["followers"].items()}
+    steps = metrics[f"{section}_steps"] if f"{section}_steps" in metrics else metrics["steps"]
+    title = f"{scenario.name}: state visits, last {steps:,} steps ({scenario.state.source} state, {scenario.learner.profile} profile)"
+    heatmaps = draw_heatmaps(visits, coder.first.edges, coder.second.edges, run_dir / "heatmaps.png", title=title)
+    with np.load(run_dir / "curves.npz", allow_pickle=False) as data:
+        series = {key: data[key] for key in data.files}
+    curves = draw_curves(series, run_dir / "curves.png")
+    return [heatmaps, curves]

@@ -201,6 +201,20 @@ class Scenario(_Frozen):
     def canonical_json(self) -> str:
         return json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
 
+    def profile(self):
+        """The learner's tiling profile (formation.learners.Profile) with this scenario's state ranges."""
+        from dataclasses import replace
+
+        from formation.learners import PROFILES
+
+        return replace(
+            PROFILES[self.learner.profile],
+            distance_half_range_m=self.state.distance_range,
+            distance_finest_width_m=self.state.distance_finest,
+            angle_half_range_rad=math.radians(self.state.angle_range_deg),
+            angle_finest_width_rad=math.radians(self.state.angle_finest_deg),
+        )
+
     def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
         """A copy with dotted-key overrides applied (`{"run.steps": 10}`), re-validated."""
         data = self.model_dump(mode="python")
