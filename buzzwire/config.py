@@ -118,8 +118,9 @@ class BuzzWireConfig:
 
     @property
     def wall_gap(self) -> float:
-        """Distance of each wall beyond its wire end: the starting loop clears it by one x_step."""
-        return self.length / 2.0 + self.thickness + self.x_step
+        """Distance of each wall beyond its wire end: from the start, one step back along the wire
+        is free (clearance r_wire + x_step / 2) and a second one hits."""
+        return self.length / 2.0 + self.thickness + 1.5 * self.x_step
 
     @property
     def wall_half_length(self) -> float:

@@ -49,7 +49,8 @@ class BuzzWireEnv(gym.Env):
     edge at the start). ``observation='image'`` (v0, v2): ``Dict(image=Box(0, 255, (obs_ele_h,
     obs_ele_w, 3), uint8), pose=Box((3,), float64))``: an axis-aligned camera crop centred on
     the loop centre, pixels of obs_pixel_size_h x obs_pixel_size_w, white background, wire
-    pixels (centre within ``thickness`` of a wire point) dark grey, wall pixels grey; ``pose`` is
+    pixels (centre within ``thickness`` of a wire point, or containing one) dark grey, wall
+    pixels likewise grey (the wire is drawn over the walls); ``pose`` is
     the end-effector (loop) pose (x, y, theta).
 
     ## Action space

@@ -65,30 +65,37 @@ def to_pixels(view: View, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, n
     return rows, cols
 
 
-def disc_offsets(radius: float, pixel_h: float, pixel_w: float) -> tuple[np.ndarray, np.ndarray]:
-    """Pixel offsets (drow, dcol) of pixels whose centre is within world ``radius`` of the centre pixel's."""
-    reach_r = int(math.floor(radius / pixel_h))
-    reach_c = int(math.floor(radius / pixel_w))
+def box_offsets(radius: float, pixel_h: float, pixel_w: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel offsets (drow, dcol) of every pixel that can hold a centre within ``radius`` of a point
+    inside the pixel at offset (0, 0)."""
+    reach_r = int(math.ceil(radius / pixel_h)) + 1
+    reach_c = int(math.ceil(radius / pixel_w)) + 1
     dr, dc = np.mgrid[-reach_r : reach_r + 1, -reach_c : reach_c + 1]
-    inside = (dr * pixel_h) ** 2 + (dc * pixel_w) ** 2 <= radius * radius
-    return dr[inside], dc[inside]
+    return dr.ravel(), dc.ravel()
 
 
 def stamp(
     image: np.ndarray, view: View, xs: np.ndarray, ys: np.ndarray, radius: float, colour: tuple[int, int, int]
 ) -> None:
-    """Paint a disc of world ``radius`` (at least one pixel) around each point (xs, ys)."""
-    reach = radius + max(view.pixel_h, view.pixel_w)
+    """Paint every pixel whose centre is within world ``radius`` of one of the points (xs, ys),
+    and the pixel containing each point (so thin lines never vanish)."""
+    reach = radius + 2.0 * max(view.pixel_h, view.pixel_w)
     keep = (
         (xs >= view.x_min - reach)
         & (xs <= view.x_min + view.width * view.pixel_w + reach)
         & (ys <= view.y_max + reach)
         & (ys >= view.y_max - view.height * view.pixel_h - reach)
     )
-    rows, cols = to_pixels(view, xs[keep], ys[keep])
-    dr, dc = disc_offsets(radius, view.pixel_h, view.pixel_w)
-    rows = (rows[:, None] + dr[None, :]).ravel()
-    cols = (cols[:, None] + dc[None, :]).ravel()
+    xs, ys = xs[keep], ys[keep]
+    rows, cols = to_pixels(view, xs, ys)
+    dr, dc = box_offsets(radius, view.pixel_h, view.pixel_w)
+    rows = rows[:, None] + dr[None, :]
+    cols = cols[:, None] + dc[None, :]
+    centre_x = view.x_min + (cols + 0.5) * view.pixel_w
+    centre_y = view.y_max - (rows + 0.5) * view.pixel_h
+    near = (centre_x - xs[:, None]) ** 2 + (centre_y - ys[:, None]) ** 2 <= radius * radius
+    near |= (dr == 0) & (dc == 0)
+    rows, cols = rows[near], cols[near]
     inside = (rows >= 0) & (rows < view.height) & (cols >= 0) & (cols < view.width)
     image[rows[inside], cols[inside]] = colour
 
