@@ -214,6 +214,7 @@ class BuzzWireEnv(gym.Env):
             x, y, theta = (float(v) for v in options["pose"])
             start = (x, y, wrap_angle(theta))
         if self._hits(start):
+            self._wire = None  # the env needs a valid reset before it can step
             raise ValueError(f"the starting pose {start} hits the wire or a wall")
         self._start_pose = start
         self._checkpoint_pose = start

@@ -255,3 +255,18 @@ def test_render_modes_return_uint8_images():
     view = full.render()
     assert view.dtype == np.uint8 and view.ndim == 3 and max(view.shape[:2]) >= 512
     assert BuzzWireEnv().render() is None
+
+
+def test_config_derived_values():
+    cfg = BuzzWireEnv().config
+    assert cfg.corner_reach == pytest.approx(math.hypot(5.0, 0.5))
+    assert cfg.wall_gap == pytest.approx(0.5 + 1.0 + 1.5)
+    assert cfg.wall_half_length == pytest.approx(11.0)
+    assert cfg.feature_sizes == (9, 9, 21, 11) and cfg.n_features == 50
+
+
+def test_read_only_state_after_reset():
+    env, _, info = straight_env((20.0, 0.0, 0.0))
+    assert env.goal_index == info["goal_index"] == 1000
+    assert env.walls.shape == (1000, 2)
+    assert env.corners()[1] == pytest.approx((20.5, 5.0))  # B, front-left
