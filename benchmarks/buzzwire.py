@@ -1,0 +1,71 @@
+"""Speed of the buzz-wire env: BuzzWire-v3 steps per second (median of repeats).
+
+Run: .venv/bin/python benchmarks/buzzwire.py [--steps N] [--repeats R]
+Policies: 'random' (uniform actions; many hits near the start) and 'mostly-forward' (action 16,
++u, with probability 0.8, else uniform: the loop travels and meets new grid cells). Resets on
+termination/truncation are included in the time. 'unwrapped' is the bare env, 'make' the
+gymnasium.make stack (TimeLimit, OrderEnforcing, PassiveEnvChecker).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+import warnings
+
+# This script is itself called buzzwire.py: drop its folder from sys.path so that
+# `import buzzwire` below finds the package, not this file.
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import buzzwire  # noqa: E402, F401  (registers the ids)
+
+
+def actions(policy: str, n: int, rng: np.random.Generator) -> list[int]:
+    uniform = rng.integers(27, size=n)
+    if policy == "random":
+        return [int(a) for a in uniform]
+    forward = rng.random(n) < 0.8
+    return [16 if f else int(a) for f, a in zip(forward, uniform, strict=True)]
+
+
+def steps_per_second(env: gym.Env, plan: list[int], seed: int) -> float:
+    env.reset(seed=seed)
+    start = time.perf_counter()
+    for action in plan:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    return len(plan) / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20_000)
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        made = gym.make("buzzwire/BuzzWire-v3", amp_max=20, percent_sine=0.75, theta_step=np.pi / 18)
+    for policy in ("random", "mostly-forward"):
+        for name, env in (("unwrapped", made.unwrapped), ("make", made)):
+            if name == "unwrapped":
+                env = gym.wrappers.TimeLimit(made.unwrapped, 400)  # keep episodes the same length
+            rates = [
+                steps_per_second(env, actions(policy, args.steps, np.random.default_rng(r)), r)
+                for r in range(args.repeats)
+            ]
+            print(
+                f"BuzzWire-v3 {policy:>14} {name:>9}: median {statistics.median(rates):8.0f} steps/s "
+                f"(min {min(rates):.0f}, max {max(rates):.0f}; {args.repeats} x {args.steps} steps)"
+            )
+
+
+if __name__ == "__main__":
+    main()
