@@ -351,13 +351,13 @@ class BuzzWireEnv(gym.Env):
 
     # ------------------------------------------------------------------ read-only state
     @property
-    def wire(self) -> np.ndarray:
-        """Points of the current wire, (n, 2); do not modify."""
+    def wire(self) -> np.ndarray | None:
+        """Points of the current wire, (n, 2), None before the first reset; do not modify."""
         return self._wire
 
     @property
     def walls(self) -> np.ndarray:
-        """Points of the two end walls, (n_ele_wall, 2); do not modify."""
+        """Points of the two end walls, (n_ele_wall, 2), of the last reset; do not modify."""
         return self._walls
 
     @property
