@@ -87,7 +87,8 @@ class BuzzWireEnv(gym.Env):
     ## Arguments
     Every field of :class:`buzzwire.config.BuzzWireConfig` (Table C.3 names and defaults,
     plus ``frame`` and ``observation``) and ``render_mode``: 'rgb_array' (camera view of the
-    observation crop with the wire, walls and loop outline, 256 px on its long side) or
+    observation crop with the walls, the wire band and its outline, and the loop outline, 256 px
+    on its long side) or
     'full_view' (the whole wire, the loop, its edge and ROI crossings, and the one-hot
     features below), both uint8 (H, W, 3) drawn with numpy.
 
@@ -416,9 +417,12 @@ class BuzzWireEnv(gym.Env):
         return np.concatenate((image, strip), axis=0)
 
     def _draw_scene(self, image: np.ndarray, view: draw.View) -> None:
+        """Walls, the wire band (filled, with its exact outline) and the loop outline."""
         cfg = self.config
         draw.stamp(image, view, self._walls[:, 0], self._walls[:, 1], cfg.thickness, draw.WALL)
-        draw.stamp(image, view, self._wire[:, 0], self._wire[:, 1], cfg.thickness, draw.WIRE)
+        draw.stamp(image, view, self._wire[:, 0], self._wire[:, 1], cfg.thickness, draw.WIRE_FILL)
+        for edge in draw.wire_outline(self._wire, cfg.thickness):
+            draw.stamp(image, view, edge[:, 0], edge[:, 1], 0.0, draw.WIRE)
         outline = draw.loop_outline(self.corners())
         draw.polyline(image, view, outline, draw.LOOP, radius=view.pixel_w)
 

@@ -14,6 +14,7 @@ import numpy as np
 
 WHITE = (255, 255, 255)
 WIRE = (40, 40, 40)
+WIRE_FILL = (190, 190, 190)
 WALL = (130, 130, 130)
 LOOP = (30, 90, 220)
 CROSSING = (20, 170, 60)
@@ -111,6 +112,15 @@ def polyline(
         pieces.append(start + np.linspace(0.0, 1.0, n)[:, None] * (end - start))
     dense = np.concatenate(pieces) if pieces else points
     stamp(image, view, dense[:, 0], dense[:, 1], radius, colour)
+
+
+def wire_outline(wire: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """The two edges of the wire band: the points offset by +-``radius`` along the local normal
+    (left edge first); the normal at a point is that of the chord between its neighbours."""
+    tangent = np.gradient(wire, axis=0)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    normal = np.column_stack((-tangent[:, 1], tangent[:, 0]))
+    return wire + radius * normal, wire - radius * normal
 
 
 def loop_outline(corners: np.ndarray) -> np.ndarray:

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from buzzwire import render as draw
 from buzzwire.env import BuzzWireEnv
@@ -55,7 +56,7 @@ def test_full_view_shows_wire_loop_and_feature_strip():
     env.reset(seed=3)
     image = env.render()
     colours = {tuple(c) for c in image.reshape(-1, 3)}
-    assert {draw.WIRE, draw.WALL, draw.LOOP, draw.ROI, draw.CROSSING} <= colours
+    assert {draw.WIRE, draw.WIRE_FILL, draw.WALL, draw.LOOP, draw.ROI, draw.CROSSING} <= colours
     strip = draw.feature_strip(np.eye(1, 50, 4, dtype=np.int8)[0], (9, 9, 21, 11), 300)
     assert strip.shape == (52, 300, 3)
     # exactly one "on" cell: cell 4 of the first row, 10 x 10 pixels
@@ -70,6 +71,19 @@ def test_rgb_array_is_the_camera_view_with_the_loop_outline():
     # the loop outline passes through the image centre region (its back and front edges cross the axis)
     assert np.any(np.all(image == draw.LOOP, axis=2))
     assert np.any(np.all(image == draw.WIRE, axis=2))
+
+
+def test_wire_outline_is_offset_by_the_radius():
+    wire = np.column_stack((np.linspace(0, 10, 11), np.zeros(11)))
+    left, right = draw.wire_outline(wire, 1.5)
+    assert left == pytest.approx(np.column_stack((wire[:, 0], np.full(11, 1.5))))
+    assert right == pytest.approx(np.column_stack((wire[:, 0], np.full(11, -1.5))))
+    # on a circle of radius 10 the edges are the circles of radius 11.5 and 8.5 (left = inside, CCW)
+    angles = np.linspace(0, math.pi, 200)
+    arc = 10 * np.column_stack((np.cos(angles), np.sin(angles)))
+    left, right = draw.wire_outline(arc, 1.5)
+    assert np.hypot(*left.T) == pytest.approx(np.full(200, 8.5), abs=1e-3)
+    assert np.hypot(*right.T) == pytest.approx(np.full(200, 11.5), abs=1e-3)
 
 
 def test_fitted_view_contains_the_points():
