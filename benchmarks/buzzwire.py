@@ -4,7 +4,9 @@ Run: .venv/bin/python benchmarks/buzzwire.py [--steps N] [--repeats R]
 Policies: 'random' (uniform actions; many hits near the start) and 'mostly-forward' (action 16,
 +u, with probability 0.8, else uniform: the loop travels and meets new grid cells). Resets on
 termination/truncation are included in the time. 'unwrapped' is the bare env, 'make' the
-gymnasium.make stack (TimeLimit, OrderEnforcing, PassiveEnvChecker).
+gymnasium.make stack (TimeLimit, OrderEnforcing, PassiveEnvChecker). Rates are steps per second
+of this process's CPU time (time.process_time), which other sessions on a shared machine disturb
+less than wall time; the wall-time median is printed too.
 """
 
 from __future__ import annotations
@@ -35,14 +37,15 @@ def actions(policy: str, n: int, rng: np.random.Generator) -> list[int]:
     return [16 if f else int(a) for f, a in zip(forward, uniform, strict=True)]
 
 
-def steps_per_second(env: gym.Env, plan: list[int], seed: int) -> float:
+def steps_per_second(env: gym.Env, plan: list[int], seed: int) -> tuple[float, float]:
+    """(CPU-time rate, wall-time rate) of running ``plan`` from ``reset(seed=seed)``."""
     env.reset(seed=seed)
-    start = time.perf_counter()
+    cpu, wall = time.process_time(), time.perf_counter()
     for action in plan:
         _, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             env.reset()
-    return len(plan) / (time.perf_counter() - start)
+    return len(plan) / (time.process_time() - cpu), len(plan) / (time.perf_counter() - wall)
 
 
 def main() -> None:
@@ -57,13 +60,15 @@ def main() -> None:
         for name, env in (("unwrapped", made.unwrapped), ("make", made)):
             if name == "unwrapped":
                 env = gym.wrappers.TimeLimit(made.unwrapped, 400)  # keep episodes the same length
-            rates = [
+            runs = [
                 steps_per_second(env, actions(policy, args.steps, np.random.default_rng(r)), r)
                 for r in range(args.repeats)
             ]
+            rates = [cpu for cpu, _ in runs]
             print(
-                f"BuzzWire-v3 {policy:>14} {name:>9}: median {statistics.median(rates):8.0f} steps/s "
-                f"(min {min(rates):.0f}, max {max(rates):.0f}; {args.repeats} x {args.steps} steps)"
+                f"BuzzWire-v3 {policy:>14} {name:>9}: median {statistics.median(rates):8.0f} steps/s CPU "
+                f"(min {min(rates):.0f}, max {max(rates):.0f}; wall median "
+                f"{statistics.median(wall for _, wall in runs):.0f}; {args.repeats} x {args.steps} steps)"
             )
 
 

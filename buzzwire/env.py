@@ -265,22 +265,20 @@ class BuzzWireEnv(gym.Env):
         return self._observation(), float(reward), finished, False, self._info()
 
     def _local(self, pose: Pose) -> tuple[Neighbourhood, np.ndarray, np.ndarray]:
-        """The grid neighbourhood of ``pose`` and its wire points in the loop frame (u, w)."""
+        """The grid neighbourhood of ``pose`` and its points (wire, then walls) in the loop frame (u, w)."""
         near = self._grid.around(pose[0], pose[1])
-        u, w = to_loop_frame(near.wire_x, near.wire_y, pose)
+        u, w = to_loop_frame(near.x, near.y, pose)
         return near, u, w
 
     def _hits(self, pose: Pose, local: tuple[Neighbourhood, np.ndarray, np.ndarray] | None = None) -> bool:
-        """Hit test (eq. 4.3 with d_wire <= r_wire) on the points near ``pose``; exact (NeighbourGrid)."""
-        near, u, w = self._local(pose) if local is None else local
-        length, diameter = self.config.length, self.config.diameter
-        if u.size and corner_distance_sq(u, w, diameter, length).min() <= self._r2:
-            return True
-        if near.wall_x.size:
-            u, w = to_loop_frame(near.wall_x, near.wall_y, pose)
-            if corner_distance_sq(u, w, diameter, length).min() <= self._r2:
-                return True
-        return False
+        """Hit test (eq. 4.3 with d_wire <= r_wire) on the wire and wall points near ``pose``.
+
+        Exact: every point within corner reach + r_wire of the centre is in the neighbourhood.
+        """
+        _, u, w = self._local(pose) if local is None else local
+        if not u.size:
+            return False
+        return bool(corner_distance_sq(u, w, self.config.diameter, self.config.length).min() <= self._r2)
 
     def _observe(
         self, pose: Pose, local: tuple[Neighbourhood, np.ndarray, np.ndarray] | None = None
@@ -293,6 +291,7 @@ class BuzzWireEnv(gym.Env):
         near, u, w = self._local(pose) if local is None else local
         index, linked = near.wire_index, near.linked
         if index.size:
+            u, w = u[: near.n_wire], w[: near.n_wire]
             r2 = u * u + w * w
             nearest = int(r2.argmin())
         if not index.size or r2[nearest] >= self._grid.radius**2:

@@ -14,20 +14,18 @@ import numpy as np
 
 
 class Neighbourhood(NamedTuple):
-    """Points of the 3 x 3 cells around one grid cell, split into wire and wall points."""
+    """Points of the 3 x 3 cells around one grid cell: the wire points first, then the wall points."""
 
+    x: np.ndarray
+    """x of the points: ``n_wire`` wire points (ascending wire index), then the wall points."""
+    y: np.ndarray
+    """y of the points, same order."""
+    n_wire: int
+    """How many of the points are wire points."""
     wire_index: np.ndarray
     """Ascending wire indices of the wire points (int64)."""
-    wire_x: np.ndarray
-    """x of those wire points."""
-    wire_y: np.ndarray
-    """y of those wire points."""
     linked: np.ndarray
     """features.linked_segments(wire_index): True where positions k, k+1 are joined by a segment."""
-    wall_x: np.ndarray
-    """x of the wall points in the cells."""
-    wall_y: np.ndarray
-    """y of the wall points in the cells."""
 
 
 class NeighbourGrid:
@@ -71,12 +69,11 @@ class NeighbourGrid:
             (np.abs(self._wire_cells[:, 0] - i) <= 1) & (np.abs(self._wire_cells[:, 1] - j) <= 1)
         )
         near_wall = (np.abs(self._wall_cells[:, 0] - i) <= 1) & (np.abs(self._wall_cells[:, 1] - j) <= 1)
-        walls = self._walls[near_wall]
+        points = np.concatenate((self._wire[near_wire], self._walls[near_wall]))
         return Neighbourhood(
+            x=points[:, 0].copy(),
+            y=points[:, 1].copy(),
+            n_wire=len(near_wire),
             wire_index=near_wire,
-            wire_x=self._wire[near_wire, 0].copy(),
-            wire_y=self._wire[near_wire, 1].copy(),
             linked=near_wire[1:] == near_wire[:-1] + 1,
-            wall_x=walls[:, 0].copy(),
-            wall_y=walls[:, 1].copy(),
         )

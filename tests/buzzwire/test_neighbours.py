@@ -116,7 +116,8 @@ def test_grid_block_contains_every_point_within_the_radius():
         close = np.flatnonzero(np.linalg.norm(points[:2000] - q, axis=1) <= 6.5)
         assert set(close) <= set(near.wire_index)
         walls_close = points[2000:][np.linalg.norm(points[2000:] - q, axis=1) <= 6.5]
-        near_walls = {tuple(p) for p in np.column_stack((near.wall_x, near.wall_y))}
+        assert np.array_equal(near.x[: near.n_wire], points[near.wire_index, 0])
+        near_walls = {tuple(p) for p in np.column_stack((near.x[near.n_wire :], near.y[near.n_wire :]))}
         assert {tuple(p) for p in walls_close} <= near_walls
         assert np.array_equal(near.linked, np.diff(near.wire_index) == 1)
     with pytest.raises(ValueError):
