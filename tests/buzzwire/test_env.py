@@ -1,5 +1,6 @@
 """BuzzWireEnv: registration, check_env, rewards, reset modes, determinism, user wires."""
 
+import dataclasses
 import inspect
 import math
 import warnings
@@ -10,6 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import buzzwire  # noqa: F401  (registers the ids)
+from buzzwire.config import BuzzWireConfig
 from buzzwire.env import BuzzWireEnv
 from buzzwire.wires import four_left_corners, validation_wires
 
@@ -43,6 +45,9 @@ def test_constructor_keywords_are_table_c3_with_its_defaults():
     for name, default in TABLE_C3.items():
         assert params[name].default == default, name
     assert params["frame"].default == "local" and params["observation"].default == "features"
+    # the env's signature and the config dataclass stay in step
+    config_fields = {f.name: f.default for f in dataclasses.fields(BuzzWireConfig)}
+    assert config_fields == {name: p.default for name, p in params.items() if name != "render_mode"}
 
 
 @pytest.mark.parametrize("env_id", IDS)
