@@ -39,7 +39,7 @@ class Runtime:
         epsilon: Optional[float] = None,
         rng: Optional[random.Random] = None,
     ):
-        doc = weights_file.validate(weights_doc, check_sum="checksum" in weights_doc)
+        doc = weights_file.validate(weights_doc, check_sum=False)  # load() checked the file checksum
         self._doc = doc
         self.learning = learn
         hyper = doc["hyper"]
