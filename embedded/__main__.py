@@ -9,6 +9,7 @@ exit to --save or back to --weights. Exit codes: 0 done, 1 robot/serial failure,
 from __future__ import annotations
 
 import argparse
+import os
 import random
 import signal
 import sys
@@ -100,6 +101,9 @@ def main(argv: Optional[List[str]] = None, out: TextIO = sys.stdout, err: TextIO
         return _bad("--steps must be >= 0", err)
     if args.timeout <= 0.0:
         return _bad("--timeout must be > 0", err)
+    save_to = args.save or args.weights
+    if args.learn and not os.path.isdir(os.path.dirname(os.path.abspath(save_to))):
+        return _bad("cannot save learned weights to %s: no such folder" % save_to, err)
     try:
         doc = load(args.weights)
     except WeightsError as error:
@@ -127,12 +131,11 @@ def main(argv: Optional[List[str]] = None, out: TextIO = sys.stdout, err: TextIO
     finally:
         signal.signal(signal.SIGTERM, previous)
         if args.learn:
-            target = args.save or args.weights
             try:
-                runtime.save(target)
-                out.write("saved learned weights (%d updates) to %s\n" % (runtime.updates, target))
+                runtime.save(save_to)
+                out.write("saved learned weights (%d updates) to %s\n" % (runtime.updates, save_to))
             except (OSError, WeightsError) as error:
-                err.write("error: could not save weights to %s: %s\n" % (target, error))
+                err.write("error: could not save weights to %s: %s\n" % (save_to, error))
                 code = code or 1
     return code
 

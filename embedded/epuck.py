@@ -78,32 +78,32 @@ class EpuckClient:
         return cls(open_serial(device, baud, prefer_pyserial=prefer_pyserial), timeout_s=timeout_s)
 
     # -- protocol --------------------------------------------------------------------------------
-    def _exchange(self, command: str, letter: str, counts: Tuple[int, ...]) -> List[int]:
-        if self._closed:
-            raise EpuckError("the connection is closed")
-        try:
-            self._transport.discard_input()
-            self._transport.write((command + "\r").encode("ascii"))
-            try:
-                line = self._transport.readline(self.timeout_s)
-            except LineTooLong as error:
-                raise EpuckError("reply to %r: %s" % (command, error)) from None
-            if line is None:
-                raise EpuckError("timeout: no reply to %r within %g s" % (command, self.timeout_s))
-            return parse_reply(line, letter, counts)
-        except Exception:
-            self._safe_stop()
-            raise
-
-    def _text_exchange(self, command: str, letter: str) -> str:
+    def _request(self, command: str) -> bytes:
+        """Send one command line and return its reply line (EpuckError on timeout / I/O error)."""
         if self._closed:
             raise EpuckError("the connection is closed")
         try:
             self._transport.discard_input()
             self._transport.write((command + "\r").encode("ascii"))
             line = self._transport.readline(self.timeout_s)
-            if line is None:
-                raise EpuckError("timeout: no reply to %r within %g s" % (command, self.timeout_s))
+        except LineTooLong as error:
+            raise EpuckError("reply to %r: %s" % (command, error)) from None
+        except OSError as error:
+            raise EpuckError("serial I/O error on %r: %s" % (command, error)) from None
+        if line is None:
+            raise EpuckError("timeout: no reply to %r within %g s" % (command, self.timeout_s))
+        return line
+
+    def _exchange(self, command: str, letter: str, counts: Tuple[int, ...]) -> List[int]:
+        try:
+            return parse_reply(self._request(command), letter, counts)
+        except Exception:
+            self._safe_stop()
+            raise
+
+    def _text_exchange(self, command: str, letter: str) -> str:
+        try:
+            line = self._request(command)
             try:
                 text = line.decode("ascii").rstrip("\r\n")
             except UnicodeDecodeError:

@@ -189,6 +189,7 @@ def test_robot_error_stops_the_motors_exit_1(tmp_path: Path) -> None:
         (["--weights", "{good}", "--port", "/dev/null", "--period", "0"], "--period"),
         (["--weights", "{good}", "--port", "/dev/null", "--epsilon", "2"], "--epsilon"),
         (["--weights", "{bad}", "--port", "/dev/null"], "not JSON or truncated"),
+        (["--weights", "{good}", "--port", "/dev/null", "--learn", "--save", "{tmp}/no/x.json"], "no such folder"),
     ],
 )
 def test_bad_input_exits_2_with_one_message(args: list[str], message: str, tmp_path: Path) -> None:

@@ -181,3 +181,41 @@ def test_pyserial_transport_if_installed(served: Served) -> None:
     pytest.importorskip("serial")
     with EpuckClient.open(served.server.path, prefer_pyserial=True) as client:
         assert client.proximity()[0] == 10
+
+
+def test_io_errors_become_epuck_errors() -> None:
+    class Broken(FakeTransport):
+        def write(self, data: bytes) -> None:
+            self.written.append(data)
+            raise OSError(5, "Input/output error")
+
+    transport = Broken([])
+    client = EpuckClient(transport)
+    with pytest.raises(EpuckError, match="serial I/O error on 'N'"):
+        client.proximity()
+    assert transport.written == [b"N\r", b"D,0,0\r", b"S\r"]  # the safe stop still tried both
+
+
+def test_serve_once_timeout_split_lines_and_overlong_input() -> None:
+    import os
+    import select
+
+    robot = FakeRobot()
+    server = EpuckPtyServer(robot)
+    fd = os.open(server.path, os.O_RDWR | os.O_NOCTTY)
+    try:
+        assert server.serve_once(0.01) == 0  # nothing sent: times out
+        os.write(fd, b"E\r\nV")  # one full line (the \n after \r is an empty line), one partial
+        assert server.serve_once(1.0) == 1
+        os.write(fd, b"\rS\n")
+        assert server.serve_once(1.0) == 2
+        os.write(fd, b"N" * 300)
+        assert server.serve_once(1.0) == 1
+        replies = b""
+        while select.select([fd], [], [], 0.2)[0]:
+            replies += os.read(fd, 4096)
+        assert replies == b"e,0,0\r\nv," + VERSION.encode() + b"\r\ns\r\nz,line too long\r\n"
+        assert server.commands_served == 4
+    finally:
+        os.close(fd)
+        server.close()
