@@ -27,7 +27,33 @@ class LineTooLong(Exception):
     """More than MAX_LINE_BYTES without a newline."""
 
 
-class TermiosSerial:
+class _LineReader:
+    """`readline` on top of a subclass's `_read_chunk(timeout_s) -> bytes | None` (None: nothing came)."""
+
+    _buffer = b""
+
+    def _read_chunk(self, timeout_s: float) -> Optional[bytes]:
+        raise NotImplementedError
+
+    def readline(self, timeout_s: float) -> Optional[bytes]:
+        """Next line including its `\\n`, or None when none completes within `timeout_s`."""
+        deadline = time.monotonic() + timeout_s
+        while b"\n" not in self._buffer:
+            if len(self._buffer) > MAX_LINE_BYTES:
+                self._buffer = b""
+                raise LineTooLong("reply longer than %d bytes without a newline" % MAX_LINE_BYTES)
+            left = deadline - time.monotonic()
+            if left <= 0.0:
+                return None
+            chunk = self._read_chunk(left)
+            if chunk is None:
+                return None
+            self._buffer += chunk
+        line, _, self._buffer = self._buffer.partition(b"\n")
+        return line + b"\n"
+
+
+class TermiosSerial(_LineReader):
     """A serial device opened with `os.open`, set raw with `termios`, read with `select`."""
 
     def __init__(self, device: str, baud: int = 115200):
@@ -60,30 +86,16 @@ class TermiosSerial:
                 continue
             view = view[n:]
 
-    def readline(self, timeout_s: float) -> Optional[bytes]:
-        """Next line including its `\\n`, or None when none completes within `timeout_s`."""
-        deadline = time.monotonic() + timeout_s
-        while b"\n" not in self._buffer:
-            if len(self._buffer) > MAX_LINE_BYTES:
-                self._buffer = b""
-                raise LineTooLong("reply longer than %d bytes without a newline" % MAX_LINE_BYTES)
-            left = deadline - time.monotonic()
-            if left <= 0.0:
-                return None
-            ready, _, _ = select.select([self._fd], [], [], left)
-            if not ready:
-                return None
-            try:
-                chunk = os.read(self._fd, 1024)
-            except BlockingIOError:
-                continue
-            except OSError:  # EIO: the other side of a pty went away
-                return None
-            if not chunk:
-                return None
-            self._buffer += chunk
-        line, _, self._buffer = self._buffer.partition(b"\n")
-        return line + b"\n"
+    def _read_chunk(self, timeout_s: float) -> Optional[bytes]:
+        ready, _, _ = select.select([self._fd], [], [], timeout_s)
+        if not ready:
+            return None
+        try:
+            return os.read(self._fd, 1024) or None
+        except BlockingIOError:
+            return b""
+        except OSError:  # EIO: the other side of a pty went away
+            return None
 
     def discard_input(self) -> None:
         """Drop anything received but not read yet (a late reply to a timed-out command)."""
@@ -105,7 +117,7 @@ class TermiosSerial:
             self._fd = -1
 
 
-class PySerial:
+class PySerial(_LineReader):
     """The same interface on a `serial.Serial` (pyserial)."""
 
     def __init__(self, device: str, baud: int = 115200):
@@ -118,22 +130,9 @@ class PySerial:
         self._port.write(data)
         self._port.flush()
 
-    def readline(self, timeout_s: float) -> Optional[bytes]:
-        deadline = time.monotonic() + timeout_s
-        while b"\n" not in self._buffer:
-            if len(self._buffer) > MAX_LINE_BYTES:
-                self._buffer = b""
-                raise LineTooLong("reply longer than %d bytes without a newline" % MAX_LINE_BYTES)
-            left = deadline - time.monotonic()
-            if left <= 0.0:
-                return None
-            self._port.timeout = left
-            chunk = self._port.read(max(1, self._port.in_waiting))
-            if not chunk:
-                return None
-            self._buffer += chunk
-        line, _, self._buffer = self._buffer.partition(b"\n")
-        return line + b"\n"
+    def _read_chunk(self, timeout_s: float) -> Optional[bytes]:
+        self._port.timeout = timeout_s
+        return self._port.read(max(1, self._port.in_waiting)) or None
 
     def discard_input(self) -> None:
         self._buffer = b""
