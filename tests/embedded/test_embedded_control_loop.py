@@ -201,3 +201,73 @@ def test_bad_input_exits_2_with_one_message(args: list[str], message: str, tmp_p
     assert cli.main(argv, out, err) == 2
     lines = err.getvalue().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0]
+
+
+class FakeClock:
+    """Replaces time.monotonic / time.sleep in embedded.__main__: time only moves when told."""
+
+    def __init__(self) -> None:
+        self.now = 100.0
+        self.sleeps: list[float] = []
+
+    def monotonic(self) -> float:
+        return self.now
+
+    def sleep(self, dt: float) -> None:
+        self.sleeps.append(dt)
+        self.now += dt
+
+
+class TimedClient:
+    """Each exchange costs `cost_s` of fake time."""
+
+    def __init__(self, clock: FakeClock, cost_s: float):
+        self.clock, self.cost_s = clock, cost_s
+        self.sent: list[tuple[int, int]] = []
+
+    def proximity(self) -> list[int]:
+        self.clock.now += self.cost_s
+        return CAL.readings([0.05] + [math.inf] * 6 + [0.05])
+
+    def set_speeds(self, left: int, right: int) -> tuple[int, int]:
+        self.clock.now += self.cost_s
+        self.sent.append((left, right))
+        return left, right
+
+
+@pytest.mark.parametrize("cost_s, overrun", [(0.002, False), (0.008, True)])
+def test_loop_keeps_the_period_on_the_monotonic_clock(cost_s: float, overrun: bool, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    clock = FakeClock()
+    monkeypatch.setattr(cli.time, "monotonic", clock.monotonic)
+    monkeypatch.setattr(cli.time, "sleep", clock.sleep)
+    from embedded.agent import Runtime
+
+    runtime = Runtime(hand_made_weights(tmp_path / "w.json"))
+    client = TimedClient(clock, cost_s)
+    out = io.StringIO()
+    start = clock.now
+    assert cli.run(client, runtime, period_s=0.01, steps=50, status_every_s=0.1, out=out) == 50  # type: ignore[arg-type]
+    assert len(client.sent) == 50
+    if overrun:
+        # 16 ms of work per 10 ms period: never sleeps, every step is an overrun, no catching up
+        assert clock.sleeps == [] and "overruns 50" in out.getvalue()
+        assert clock.now - start == pytest.approx(50 * 2 * cost_s)
+    else:
+        # 4 ms of work, then sleep to the next 10 ms deadline: 50 steps take 50 periods
+        assert clock.sleeps == pytest.approx([0.01 - 2 * cost_s] * 50)
+        assert clock.now - start == pytest.approx(50 * 0.01)
+        assert "overruns 0" in out.getvalue()
+    assert out.getvalue().count("step ") >= 3  # status lines every 0.1 s of (fake) time, plus the last
+
+
+def test_end_episode_forgets_the_pending_transition(tmp_path: Path) -> None:
+    from embedded.agent import Runtime
+
+    runtime = Runtime(hand_made_weights(tmp_path / "w.json"), learn=True, epsilon=0.0)
+    raw = CAL.readings([0.05] + [math.inf] * 6 + [0.05])
+    runtime.step(raw)
+    runtime.end_episode()
+    runtime.step(raw)
+    assert runtime.updates == 0 and runtime.learner.traces() == {}
+    runtime.step(raw)
+    assert runtime.updates == 1
