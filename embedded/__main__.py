@@ -118,7 +118,11 @@ def main(argv: Optional[List[str]] = None, out: TextIO = sys.stdout, err: TextIO
     def _on_sigterm(signum: int, frame: Any) -> None:
         raise _Terminate()
 
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    installed = True
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: only Ctrl-C / errors stop the loop
+        installed, previous = False, None
     code = 0
     try:
         with client:
@@ -129,7 +133,8 @@ def main(argv: Optional[List[str]] = None, out: TextIO = sys.stdout, err: TextIO
         err.write("error: robot: %s (motors stopped)\n" % error)
         code = 1
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if installed:
+            signal.signal(signal.SIGTERM, previous)
         if args.learn:
             try:
                 runtime.save(save_to)

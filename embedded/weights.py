@@ -237,10 +237,12 @@ def validate(doc: Any, *, expect_profile: Optional[str] = None, check_sum: bool 
     range_m = _number(est["range_m"], "estimator.range_m", 1e-9)
     _number(est["optimal_distance_m"], "estimator.optimal_distance_m", 0.0)
     use = est["use"]
-    if not isinstance(use, list) or not use or len(set(map(repr, use))) != len(use):
-        raise WeightsError("estimator.use must be a non-empty list of distinct sensor indices")
+    if not isinstance(use, list) or not use:
+        raise WeightsError("estimator.use must be a non-empty list of sensor indices")
     for k in use:
         _integer(k, "estimator.use", 0, 7)
+    if len(set(use)) != len(use):
+        raise WeightsError("estimator.use lists a sensor twice")
 
     rew = _section(doc, "reward", REWARD_KEYS)
     for key in REWARD_KEYS:

@@ -98,7 +98,8 @@ def _mutations() -> dict[str, tuple[Callable[[dict[str, Any]], None], str]]:
         "missing key": (lambda d: d.pop("hyper"), "missing keys hyper"),
         "unknown key": (lambda d: d.update(extra=1), "unknown keys extra"),
         "target": (lambda d: d["hyper"].update(target="soft"), "hyper.target"),
-        "use": (lambda d: d["estimator"].update(use=[0, 9]), "estimator.use"),
+        "use": (lambda d: d["estimator"].update(use=[0, 9]), "estimator.use = 9 outside [0, 7]"),
+        "use twice": (lambda d: d["estimator"].update(use=[0, 0]), "estimator.use lists a sensor twice"),
         "calibration order": (lambda d: d["calibration"]["intensity"].reverse(), "calibration.intensity"),
         "boolean": (lambda d: d["hyper"].update(alpha=True), "hyper.alpha must be a number"),
     }
