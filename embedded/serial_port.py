@@ -70,6 +70,9 @@ class TermiosSerial(_LineReader):
             attrs[4] = attrs[5] = speed
             attrs[2] |= termios.CLOCAL | termios.CREAD
             termios.tcsetattr(self._fd, termios.TCSANOW, attrs)
+        except termios.error as error:
+            os.close(self._fd)
+            raise OSError("%s is not a serial device (%s)" % (device, error.args[-1])) from None
         except Exception:
             os.close(self._fd)
             raise

@@ -186,6 +186,7 @@ def test_robot_error_stops_the_motors_exit_1(tmp_path: Path) -> None:
     [
         (["--weights", "{missing}", "--port", "/dev/null"], "cannot read"),
         (["--weights", "{good}", "--port", "{tmp}/no-such-device"], "cannot open"),
+        (["--weights", "{good}", "--port", "/dev/null"], "cannot open /dev/null"),
         (["--weights", "{good}", "--port", "/dev/null", "--period", "0"], "--period"),
         (["--weights", "{good}", "--port", "/dev/null", "--epsilon", "2"], "--epsilon"),
         (["--weights", "{bad}", "--port", "/dev/null"], "not JSON or truncated"),
