@@ -3,7 +3,8 @@
 Algorithm (docs/embedded.md):
 * only sensors in `use` count (default ps0, ps1, ps2, ps5, ps6, ps7: the rear pair sees the
   robot behind); `lost` = none of them sees anything (all `inf`);
-* activation `a_k = 1 - d_k / range_m` (0 for `inf`);
+* activation `a_k = max(0, 1 - d_k / range_m)` (0 for `inf`; the clamp only matters for a
+  finite reading beyond `range_m`, which calibrated readings never give);
 * distance = `min_k d_k + 2 * body_radius` (surface gap -> centre-to-centre);
 * bearing = `atan2(sum_k a_k sin b_k, sum_k a_k cos b_k)`, summed in sensor index order;
 * `distance_error = distance - optimal_distance`, `angular_error = bearing`; both 0.0 when lost.
@@ -41,8 +42,8 @@ def estimate_errors(
         d = distances[k]
         if d < nearest:
             nearest = d
-        if d != math.inf:
-            a = 1.0 - d / range_m
+        a = 1.0 - d / range_m  # -inf for inf: skipped like any non-positive activation
+        if a > 0.0:
             s += a * math.sin(bearings[k])
             c += a * math.cos(bearings[k])
     if nearest == math.inf:
@@ -97,8 +98,8 @@ class Estimator:
             d = distances[k]
             if d < nearest:
                 nearest = d
-            if d != inf:
-                a = 1.0 - d / range_m
+            a = 1.0 - d / range_m
+            if a > 0.0:
                 s += a * sin_b
                 c += a * cos_b
         if nearest == inf:

@@ -73,3 +73,11 @@ def test_class_equals_reference_bit_for_bit() -> None:
     assert est_dict(d) == _est(d, use=(0, 7))
     with pytest.raises(ValueError):
         Estimator(body_radius=R, bearings=[0.0] * 7, range_m=RANGE, optimal_distance=OPT)
+
+
+def test_finite_reading_beyond_range_counts_for_distance_but_not_bearing() -> None:
+    # ps7 beyond the range (a clamped to 0) cannot pull the bearing; the nearest reading still wins
+    de, ae, lost = _est([0.05, INF, INF, INF, INF, INF, INF, 0.2])
+    assert not lost and ae == pytest.approx(math.radians(-17), abs=1e-15)
+    de, ae, lost = _est([INF] * 7 + [0.2])
+    assert (lost, ae) == (False, 0.0) and de == pytest.approx(0.2 + 2 * R - OPT, abs=1e-15)
