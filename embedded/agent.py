@@ -20,7 +20,7 @@ from embedded import weights as weights_file
 from embedded.calibration import Calibration
 from embedded.estimator import Estimator
 from embedded.gq import GQLambda
-from embedded.policy import behaviour_probability, choose_action, greedy_action, target_probabilities
+from embedded.policy import choose_action, greedy_action, importance_ratio, target_features
 from embedded.reward import reward
 from embedded.tiling import StateGrid, tiling_from_spec
 
@@ -109,10 +109,7 @@ class Runtime:
         q = self.action_values(state)
         action = choose_action(q, self.epsilon, self.rng)
         if self.learning:
-            rho = target_probabilities(q, self.target, self.epsilon)[action] / behaviour_probability(
-                q, self.epsilon, action
-            )
-            self._previous = (state * self.n_actions + action, rho)
+            self._previous = (state * self.n_actions + action, importance_ratio(q, action, self.epsilon, self.target))
         self.last = (distance_error, angular_error, False, state, action)
         return self.actions_steps[action]
 
@@ -123,9 +120,7 @@ class Runtime:
             phi_bar = {}  # type: Dict[int, float]
             gamma = 0.0
         else:
-            pi = target_probabilities(self.action_values(state), self.target, self.epsilon)
-            base = state * self.n_actions
-            phi_bar = {base + a: p for a, p in enumerate(pi) if p > 0.0}
+            phi_bar = target_features(self.action_values(state), state, self.target, self.epsilon)
             gamma = self.gamma
         self.learner.learn({feature: 1.0}, phi_bar, self.lam, gamma, r, rho)
         self.updates += 1

@@ -57,11 +57,37 @@ def target_probabilities(q: Sequence[float], target: str, epsilon: float) -> Lis
 
 
 def importance_ratio(q: Sequence[float], action: int, epsilon: float, target: str) -> float:
-    """rho = pi(action|S) / b(action|S) for the values `q` of S."""
-    return target_probabilities(q, target, epsilon)[action] / behaviour_probability(q, epsilon, action)
+    """rho = pi(action|S) / b(action|S) for the values `q` of S (no list built for a greedy target)."""
+    values = q if isinstance(q, list) else list(q)
+    best = max(values)
+    if target == "greedy":
+        if values[action] != best:
+            return 0.0
+        pi = 1.0 / values.count(best)
+    else:
+        pi = target_probabilities(values, target, epsilon)[action]
+    b = epsilon / len(values)
+    if action == values.index(best):
+        b += 1.0 - epsilon
+    return pi / b
 
 
 def expected_features(state: int, n_actions: int, pi: Sequence[float]) -> Dict[int, float]:
     """phi_bar of one-hot features: `{state * n_actions + a: pi[a]}` for every `pi[a] > 0`."""
     base = state * n_actions
     return {base + a: p for a, p in enumerate(pi) if p > 0.0}
+
+
+def target_features(q: Sequence[float], state: int, target: str, epsilon: float) -> Dict[int, float]:
+    """phi_bar = sum_a pi(a|S') phi(S', a) for the values `q` of S' (fast path for a greedy target)."""
+    values = q if isinstance(q, list) else list(q)
+    n = len(values)
+    if target == "greedy":
+        best = max(values)
+        k = values.count(best)
+        base = state * n
+        if k == 1:
+            return {base + values.index(best): 1.0}
+        share = 1.0 / k
+        return {base + a: share for a, v in enumerate(values) if v == best}
+    return expected_features(state, n, target_probabilities(values, target, epsilon))

@@ -13,6 +13,7 @@ from embedded.policy import (
     expected_features,
     greedy_action,
     importance_ratio,
+    target_features,
     target_probabilities,
 )
 
@@ -62,3 +63,17 @@ def test_importance_ratio_by_hand() -> None:
 def test_expected_features() -> None:
     assert expected_features(4, 3, [0.0, 0.5, 0.5]) == {13: 0.5, 14: 0.5}
     assert expected_features(0, 2, [1.0, 0.0]) == {0: 1.0}
+
+
+@pytest.mark.parametrize("target", ["greedy", "epsilon-greedy"])
+def test_fast_paths_equal_the_definitions(target: str) -> None:
+    rng = random.Random(8)
+    for _ in range(2000):
+        q = [float(rng.randrange(4)) for _ in range(9)]  # many ties
+        eps = rng.choice([0.0, 0.1, 0.5])
+        pi = target_probabilities(q, target, eps)
+        for a in range(9):
+            b = behaviour_probability(q, eps, a)
+            if b > 0:
+                assert importance_ratio(q, a, eps, target) == pi[a] / b
+        assert target_features(q, 3, target, eps) == expected_features(3, 9, pi)
