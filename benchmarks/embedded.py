@@ -1,7 +1,7 @@
 """Microseconds per embedded control step (calibrate -> estimate -> state -> act -> learn), pure Python.
 
 Both profiles, random weights files built here, a stream of realistic raw IR readings (robot in
-front at a wandering gap and bearing, a few lost readings). Compares the sparse runtime with a
+front at a wandering gap and bearing, never lost, so every step learns). Compares the sparse runtime with a
 dense pure-Python GQ(lambda) reference plugged into the same runtime, and checks they agree.
 
     .venv/bin/python benchmarks/embedded.py [--steps 20000] [--repeats 5]
@@ -60,12 +60,12 @@ class DenseGQ:
 
 
 def readings_stream(n: int, seed: int) -> list:
-    """Raw readings of a robot in front wandering in gap and bearing (about 2 % lost)."""
+    """Raw readings of a robot in front wandering in gap and bearing (always seen)."""
     rng = random.Random(seed)
     cal = default_calibration()
     gap, bearing, out = 0.06, 0.0, []
     for _ in range(n):
-        gap = min(max(gap + rng.gauss(0.0, 0.004), 0.0), 0.16)
+        gap = min(max(gap + rng.gauss(0.0, 0.004), 0.0), 0.14)
         bearing = min(max(bearing + rng.gauss(0.0, 0.05), -1.2), 1.2)
         seen = [abs(b - bearing) < 0.4 for b in DEFAULT_BEARINGS_RAD]
         d = [gap + rng.uniform(0.0, 0.005) if s and gap < 0.15 else math.inf for s in seen]
