@@ -65,7 +65,7 @@ class Runtime:
         self.gamma = float(hyper["gamma"])
         self.target = hyper["target"]
         self._reward_params = dict(doc["reward"])
-        self._previous = None  # type: Optional[Tuple[int, float]]
+        self._previous: Optional[Tuple[int, float]] = None
         self.steps = 0
         """Control steps taken."""
         self.lost_steps = 0
@@ -74,7 +74,7 @@ class Runtime:
         """GQ(lambda) updates made."""
         self.reward_sum = 0.0
         """Sum of the rewards of all updates."""
-        self.last = (0.0, 0.0, True, -1, -1)  # type: Tuple[float, float, bool, int, int]
+        self.last: Tuple[float, float, bool, int, int] = (0.0, 0.0, True, -1, -1)
         """(distance_error, angular_error, lost, state, action) of the latest step (-1 when lost)."""
 
     def action_values(self, state: int) -> List[float]:
@@ -117,7 +117,7 @@ class Runtime:
         feature, rho = self._previous  # type: ignore[misc]
         r = reward(distance_error, angular_error, lost, **self._reward_params)
         if lost:
-            phi_bar = {}  # type: Dict[int, float]
+            phi_bar: Dict[int, float] = {}
             gamma = 0.0
         else:
             phi_bar = target_features(self.action_values(state), state, self.target, self.epsilon)

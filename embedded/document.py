@@ -85,7 +85,7 @@ def default_document(
     """A complete document with the pinned defaults; handy for tests, benchmarks and new robots."""
     n_dist, n_ang, n_actions = PROFILES[profile]
     t = DEFAULT_TILING
-    bearings = list(DEFAULT_BEARINGS_RAD)  # type: List[float]
+    bearings: List[float] = list(DEFAULT_BEARINGS_RAD)
     return make_document(
         profile=profile,
         distance_tiling=log_spec(n_dist, 0.0, t["distance_half_range_m"], t["distance_finest_width_m"]),

@@ -58,7 +58,7 @@ class GQLambda:
         self.trace_threshold = float(trace_threshold)
         self.theta = self._weights(theta, "theta")
         self.w = self._weights(w, "w")
-        self._e = {}  # type: Dict[int, float]
+        self._e: Dict[int, float] = {}
 
     def _weights(self, values: Optional[Sequence[float]], name: str) -> List[float]:
         if values is None:

@@ -283,7 +283,7 @@ def _reject_constant(name: str) -> float:
 
 
 def _no_duplicates(pairs: list) -> Dict[str, Any]:
-    out = {}  # type: Dict[str, Any]
+    out: Dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
             raise WeightsError("duplicate key %r" % key)

@@ -117,13 +117,15 @@ class EpuckPtyServer:
             line, self._buffer = self._buffer[:cut], self._buffer[cut + 1 :]
             if not line.strip():
                 continue
-            self._write(self.handle(line))
+            reply = self.handle(line)
             served += 1
+            self.commands_served += 1  # counted before the reply leaves, so a client never sees it lag
+            self._write(reply)
         if len(self._buffer) > MAX_LINE_BYTES:
             self._buffer = b""
-            self._write(b"z,line too long\r\n")
             served += 1
-        self.commands_served += served
+            self.commands_served += 1
+            self._write(b"z,line too long\r\n")
         return served
 
     def serve_forever(self, should_stop: Optional[Callable[[], bool]] = None, poll_s: float = 0.1) -> None:
