@@ -2,7 +2,8 @@
 
 Reads the 8 IR readings, computes the state, sets the wheel speeds, optionally keeps learning,
 holds the control period on the monotonic clock, prints a status line every few seconds, stops
-the motors on Ctrl-C, SIGTERM or any error, and (with --learn) saves the weights atomically on
+the motors on Ctrl-C, SIGTERM (at the next step boundary, never mid-update; a second signal
+stops at once) or any error, and (with --learn) saves the weights atomically on
 exit to --save or back to --weights. Exit codes: 0 done, 1 robot/serial failure, 2 bad input.
 """
 
@@ -14,15 +15,26 @@ import random
 import signal
 import sys
 import time
-from typing import Any, List, Optional, TextIO
+from typing import Any, Callable, List, Optional, TextIO
 
 from embedded.agent import Runtime
 from embedded.epuck import EpuckClient, EpuckError
 from embedded.weights import WeightsError, load
 
 
-class _Terminate(Exception):
-    """SIGTERM arrived."""
+class _StopRequest:
+    """Set by SIGINT / SIGTERM; the loop stops at the next step boundary (never mid-update).
+
+    A second signal while stopping raises KeyboardInterrupt at once (the escape hatch).
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt()
+        self.requested = True
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -63,14 +75,23 @@ def _status(runtime: Runtime, started: float, overruns: int) -> str:
     )
 
 
-def run(client: EpuckClient, runtime: Runtime, *, period_s: float, steps: int, status_every_s: float, out: TextIO) -> int:
-    """The control loop; returns the number of steps taken. Raises on robot errors / interrupts."""
+def run(
+    client: EpuckClient,
+    runtime: Runtime,
+    *,
+    period_s: float,
+    steps: int,
+    status_every_s: float,
+    out: TextIO,
+    should_stop: Optional[Callable[[], bool]] = None,
+) -> int:
+    """The control loop; returns the number of steps taken. Raises on robot errors."""
     started = time.monotonic()
     next_status = started + status_every_s
     deadline = started
     overruns = 0
     done = 0
-    while steps <= 0 or done < steps:
+    while (steps <= 0 or done < steps) and not (should_stop is not None and should_stop()):
         left, right = runtime.step(client.proximity())
         client.set_speeds(left, right)
         done += 1
@@ -115,26 +136,28 @@ def main(argv: Optional[List[str]] = None, out: TextIO = sys.stdout, err: TextIO
     except (OSError, ValueError) as error:
         return _bad("cannot open %s: %s" % (args.port, getattr(error, "strerror", None) or error), err)
 
-    def _on_sigterm(signum: int, frame: Any) -> None:
-        raise _Terminate()
-
-    installed = True
-    try:
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    except ValueError:  # not the main thread: only Ctrl-C / errors stop the loop
-        installed, previous = False, None
+    stop = _StopRequest()
+    previous = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        try:
+            previous[signum] = signal.signal(signum, stop)
+        except ValueError:  # not the main thread: Ctrl-C raises KeyboardInterrupt as usual
+            pass
     code = 0
     try:
         with client:
-            run(client, runtime, period_s=period, steps=args.steps, status_every_s=args.status_every, out=out)
-    except (KeyboardInterrupt, _Terminate):
+            run(client, runtime, period_s=period, steps=args.steps, status_every_s=args.status_every, out=out,
+                should_stop=lambda: stop.requested)
+        if stop.requested:
+            out.write("stopped: motors off after %d steps\n" % runtime.steps)
+    except KeyboardInterrupt:
         out.write("stopped: motors off after %d steps\n" % runtime.steps)
     except EpuckError as error:
         err.write("error: robot: %s (motors stopped)\n" % error)
         code = 1
     finally:
-        if installed:
-            signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
         if args.learn:
             try:
                 runtime.save(save_to)

@@ -272,3 +272,27 @@ def test_end_episode_forgets_the_pending_transition(tmp_path: Path) -> None:
     assert runtime.updates == 0 and runtime.learner.traces() == {}
     runtime.step(raw)
     assert runtime.updates == 1
+
+
+def test_sigint_stops_at_a_step_boundary(served: Served, tmp_path: Path) -> None:
+    hand_made_weights(tmp_path / "w.json")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "embedded", "--weights", str(tmp_path / "w.json"), "--port", served.server.path,
+         "--period", "0.002", "--learn", "--seed", "3", "--save", str(tmp_path / "out.json")],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    deadline = time.monotonic() + 30
+    while len(served.robot.calls) < 50 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err
+    assert served.robot.calls[-2:] == [(0, 0), "S"]
+    steps = int(out.split("stopped: motors off after ")[1].split()[0])
+    updates = int(out.split("saved learned weights (")[1].split()[0])
+    # stopped between steps: every step read the sensors AND set the wheels, then the safe stop
+    moves = [c for c in served.robot.calls if c != "S"]
+    assert len(moves) == steps + 1 and served.robot.reads == steps
+    assert 0 < updates < steps
+    assert weights.load(str(tmp_path / "out.json"))["provenance"]["robot_steps"] == updates
