@@ -37,9 +37,16 @@ class _StopRequest:
         self.requested = True
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit code 2)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, "error: %s (see --help)\n" % message)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command-line arguments."""
-    p = argparse.ArgumentParser(prog="python -m embedded", description="Run exported GQ(lambda) weights on an e-puck.")
+    p = _Parser(prog="python -m embedded", description="Run exported GQ(lambda) weights on an e-puck.")
     p.add_argument("--weights", required=True, help="weights file (docs/weights-format.md)")
     p.add_argument("--port", required=True, help="serial device of the e-puck (or a simulator pty)")
     p.add_argument("--learn", action="store_true", help="keep learning with GQ(lambda) on the robot")

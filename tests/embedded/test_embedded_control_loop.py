@@ -296,3 +296,11 @@ def test_sigint_stops_at_a_step_boundary(served: Served, tmp_path: Path) -> None
     assert len(moves) == steps + 1 and served.robot.reads == steps
     assert 0 < updates < steps
     assert weights.load(str(tmp_path / "out.json"))["provenance"]["robot_steps"] == updates
+
+
+@pytest.mark.parametrize("argv", [["--port", "x"], ["--weights", "w", "--port", "x", "--period", "fast"]])
+def test_argument_errors_are_one_line_exit_2(argv: list[str]) -> None:
+    result = _run(argv)
+    assert result.returncode == 2
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and lines[0].endswith("(see --help)")
