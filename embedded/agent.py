@@ -64,6 +64,8 @@ class Runtime:
         self.lam = float(hyper["lambda"])
         self.gamma = float(hyper["gamma"])
         self.target = hyper["target"]
+        self.target_epsilon = float(hyper["epsilon"])
+        """Epsilon of an epsilon-greedy target: the file's, whatever the behaviour's (`--epsilon`)."""
         self._reward_params = dict(doc["reward"])
         self._previous: Optional[Tuple[int, float]] = None
         self.steps = 0
@@ -109,7 +111,7 @@ class Runtime:
         q = self.action_values(state)
         action = choose_action(q, self.epsilon, self.rng)
         if self.learning:
-            self._previous = (state * self.n_actions + action, importance_ratio(q, action, self.epsilon, self.target))
+            self._previous = (state * self.n_actions + action, importance_ratio(q, action, self.epsilon, self.target, self.target_epsilon))
         self.last = (distance_error, angular_error, False, state, action)
         return self.actions_steps[action]
 
@@ -120,7 +122,7 @@ class Runtime:
             phi_bar: Dict[int, float] = {}
             gamma = 0.0
         else:
-            phi_bar = target_features(self.action_values(state), state, self.target, self.epsilon)
+            phi_bar = target_features(self.action_values(state), state, self.target, self.target_epsilon)
             gamma = self.gamma
         self.learner.learn({feature: 1.0}, phi_bar, self.lam, gamma, r, rho)
         self.updates += 1

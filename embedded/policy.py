@@ -12,7 +12,7 @@
 from __future__ import annotations
 
 import random
-from typing import Dict, List, Sequence
+from typing import Dict, List, Optional, Sequence
 
 TARGETS = ("greedy", "epsilon-greedy")
 """Target policies a weights file may name."""
@@ -56,8 +56,13 @@ def target_probabilities(q: Sequence[float], target: str, epsilon: float) -> Lis
     raise ValueError("unknown target policy %r (known: %s)" % (target, ", ".join(TARGETS)))
 
 
-def importance_ratio(q: Sequence[float], action: int, epsilon: float, target: str) -> float:
-    """rho = pi(action|S) / b(action|S) for the values `q` of S (no list built for a greedy target)."""
+def importance_ratio(
+    q: Sequence[float], action: int, epsilon: float, target: str, target_epsilon: Optional[float] = None
+) -> float:
+    """rho = pi(action|S) / b(action|S) for the values `q` of S (no list built for a greedy target).
+
+    `epsilon` is the behaviour's; `target_epsilon` that of an epsilon-greedy target (default: the same).
+    """
     values = q if isinstance(q, list) else list(q)
     best = max(values)
     if target == "greedy":
@@ -65,7 +70,7 @@ def importance_ratio(q: Sequence[float], action: int, epsilon: float, target: st
             return 0.0
         pi = 1.0 / values.count(best)
     else:
-        pi = target_probabilities(values, target, epsilon)[action]
+        pi = target_probabilities(values, target, epsilon if target_epsilon is None else target_epsilon)[action]
     b = epsilon / len(values)
     if action == values.index(best):
         b += 1.0 - epsilon

@@ -77,11 +77,19 @@ def _pi_greedy(q: list[float]) -> list[float]:
     return [1.0 / k if v == best else 0.0 for v in q]
 
 
-def test_learning_replays_by_hand() -> None:
+@pytest.mark.parametrize("target", ["greedy", "epsilon-greedy"])
+def test_learning_replays_by_hand(target: str) -> None:
     """The runtime's updates equal GQ(lambda) driven by hand with SPEC section 6's quantities."""
     doc = default_document("embedded")
+    doc["hyper"]["target"] = target
     h, rp = doc["hyper"], doc["reward"]
-    eps = 0.3
+    eps = 0.3  # behaviour; an epsilon-greedy target keeps the file's epsilon (0.1)
+
+    def pi_of(q: list[float]) -> list[float]:
+        greedy = _pi_greedy(q)
+        if target == "greedy":
+            return greedy
+        return [h["epsilon"] / 9 + (1 - h["epsilon"]) * g for g in greedy]
     rt = Runtime(doc, learn=True, epsilon=eps, rng=random.Random(1))
     shadow = GQLambda(225, h["alpha"], h["eta"])
     pick = random.Random(1)
@@ -104,7 +112,7 @@ def test_learning_replays_by_hand() -> None:
                 s = rt.grid.index(de, ae)
                 q = shadow.theta[s * 9 : s * 9 + 9]
                 r = -(rp["distance_weight_per_m"] * abs(de) + rp["angle_weight_per_rad"] * abs(ae))
-                bar = {s * 9 + a: p for a, p in enumerate(_pi_greedy(q)) if p > 0}
+                bar = {s * 9 + a: p for a, p in enumerate(pi_of(q)) if p > 0}
                 shadow.learn({feature: 1.0}, bar, h["lambda"], h["gamma"], r, rho)
         if lost:
             shadow.reset_traces()
@@ -116,7 +124,7 @@ def test_learning_replays_by_hand() -> None:
         greedy = q.index(max(q))
         a = pick.randrange(9) if pick.random() < eps else greedy
         b = eps / 9 + (1 - eps) * (a == greedy)
-        prev = (s * 9 + a, _pi_greedy(q)[a] / b)
+        prev = (s * 9 + a, pi_of(q)[a] / b)
         assert left_right == tuple(doc["actions"]["steps_per_s"][a])
     assert rt.updates > 300
     assert max(abs(x - y) for x, y in zip(rt.learner.theta, shadow.theta)) < 1e-9

@@ -77,3 +77,11 @@ def test_fast_paths_equal_the_definitions(target: str) -> None:
             if b > 0:
                 assert importance_ratio(q, a, eps, target) == pi[a] / b
         assert target_features(q, 3, target, eps) == expected_features(3, 9, pi)
+
+
+def test_behaviour_and_target_epsilons_can_differ() -> None:
+    q = [0.0, 1.0, 0.5]
+    # behaviour eps 0.3 takes the greedy action 1 with 0.8; an eps 0.6-greedy target gives it 0.6
+    assert importance_ratio(q, 1, 0.3, "epsilon-greedy", 0.6) == pytest.approx(0.6 / 0.8)
+    assert importance_ratio(q, 0, 0.3, "epsilon-greedy", 0.6) == pytest.approx(0.2 / 0.1)
+    assert importance_ratio(q, 0, 0.3, "greedy", 0.6) == 0.0
