@@ -150,24 +150,6 @@ def test_learning_run_saves_elsewhere_and_leaves_the_input_alone(served: Served,
     assert "saved learned weights (299 updates)" in result.stdout
 
 
-def test_sigterm_stops_the_motors_and_saves(served: Served, tmp_path: Path) -> None:
-    hand_made_weights(tmp_path / "w.json")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "embedded", "--weights", str(tmp_path / "w.json"), "--port", served.server.path,
-         "--period", "0.002", "--learn"],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )
-    deadline = time.monotonic() + 30
-    while len(served.robot.calls) < 50 and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.01)
-    proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 0, err
-    assert served.robot.calls[-2:] == [(0, 0), "S"]
-    assert "stopped: motors off" in out and "saved learned weights" in out
-    assert weights.load(str(tmp_path / "w.json"))["provenance"]["robot_steps"] > 0
-
-
 def test_robot_error_stops_the_motors_exit_1(tmp_path: Path) -> None:
     s = Served(KinematicRobot(fail_after=20))
     try:
@@ -274,17 +256,18 @@ def test_end_episode_forgets_the_pending_transition(tmp_path: Path) -> None:
     assert runtime.updates == 1
 
 
-def test_sigint_stops_at_a_step_boundary(served: Served, tmp_path: Path) -> None:
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_signal_stops_at_a_step_boundary_and_saves(signum: int, served: Served, tmp_path: Path) -> None:
     hand_made_weights(tmp_path / "w.json")
     proc = subprocess.Popen(
         [sys.executable, "-m", "embedded", "--weights", str(tmp_path / "w.json"), "--port", served.server.path,
-         "--period", "0.002", "--learn", "--seed", "3", "--save", str(tmp_path / "out.json")],
+         "--period", "0.002", "--learn", "--seed", "3"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     deadline = time.monotonic() + 30
     while len(served.robot.calls) < 50 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.01)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
     assert "Traceback" not in err
@@ -295,7 +278,8 @@ def test_sigint_stops_at_a_step_boundary(served: Served, tmp_path: Path) -> None
     moves = [c for c in served.robot.calls if c != "S"]
     assert len(moves) == steps + 1 and served.robot.reads == steps
     assert 0 < updates < steps
-    assert weights.load(str(tmp_path / "out.json"))["provenance"]["robot_steps"] == updates
+    # saved back to --weights (no --save given)
+    assert weights.load(str(tmp_path / "w.json"))["provenance"]["robot_steps"] == updates
 
 
 @pytest.mark.parametrize("argv", [["--port", "x"], ["--weights", "w", "--port", "x", "--period", "fast"]])
