@@ -1,0 +1,64 @@
+"""Error measures of each follower w.r.t. the robot in front: ground truth and from IR readings.
+
+State of SPEC §5: distance error = centre-to-centre distance - optimal distance, angular error =
+bearing of the robot in front relative to the follower's heading, in (-pi, pi], + = left (CCW).
+``absolute_errors`` computes them from poses (ground truth, the poster's Fig. 2);
+``estimate_from_readings`` estimates them from the 8 proximity distances alone with the pinned
+algorithm documented in docs/sensors.md (the embedded runtime re-implements it exactly).
+"""
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from formation.sensors.proximity import BODY_RADIUS_M, IR_BEARINGS_RAD, RANGE_M
+
+FRONT_SENSORS = (0, 1, 2, 5, 6, 7)
+"""Sensors used by the estimator: ps3/ps4 face backwards, where the follower behind is."""
+
+
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
+    """Wrap angles in rad to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - np.asarray(angle, dtype=np.float64), 2.0 * np.pi)
+
+
+def absolute_errors(poses: np.ndarray, optimal_distance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Ground-truth (distance_error, angular_error), each (N-1,), of followers 1..N-1.
+
+    Args:
+        poses: (N, 3) poses ``(x, y, heading)``; robot i >= 1 follows robot i - 1.
+        optimal_distance: centre-to-centre distance in m at which the distance error is 0.
+    """
+    poses = np.asarray(poses, dtype=np.float64)
+    delta = poses[:-1, :2] - poses[1:, :2]  # follower -> robot in front
+    distance = np.hypot(delta[:, 0], delta[:, 1])
+    bearing = wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - poses[1:, 2])
+    return distance - optimal_distance, bearing
+
+
+def estimate_from_readings(
+    distances: np.ndarray,
+    *,
+    optimal_distance: float,
+    bearings: Sequence[float] | np.ndarray = IR_BEARINGS_RAD,
+    body_radius: float = BODY_RADIUS_M,
+    range_m: float = RANGE_M,
+    use: Sequence[int] = FRONT_SENSORS,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Estimated (distance_error, angular_error, lost), each (F,), from (F, K) sensor distances.
+
+    Pinned algorithm, over the sensors in ``use`` only (``inf`` = nothing seen):
+    lost = no finite reading; a_k = 1 - d_k / range_m (0 for inf);
+    distance = min_k d_k + 2 * body_radius; bearing = atan2(sum a_k sin b_k, sum a_k cos b_k);
+    distance_error = distance - optimal_distance, angular_error = bearing; both 0.0 where lost.
+    """
+    idx = np.asarray(use, dtype=np.intp)
+    d = np.asarray(distances, dtype=np.float64)[:, idx]
+    b = np.asarray(bearings, dtype=np.float64)[idx]
+    nearest = d.min(axis=1)
+    lost = ~np.isfinite(nearest)
+    act = np.maximum(1.0 - d / range_m, 0.0)  # inf -> 0
+    bearing = np.arctan2(act @ np.sin(b), act @ np.cos(b))
+    distance_error = np.where(lost, 0.0, nearest + 2.0 * body_radius - optimal_distance)
+    angular_error = np.where(lost, 0.0, bearing)
+    return distance_error, angular_error, lost
