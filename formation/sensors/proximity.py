@@ -51,6 +51,28 @@ def _bearing_units(bearings: Sequence[float] | np.ndarray) -> np.ndarray:
     return np.exp(1j * np.asarray(bearings, dtype=np.float64))
 
 
+@lru_cache(maxsize=16)
+def _wall_terms(raw: bytes, wall_radius: float) -> tuple[np.ndarray, ...]:
+    """Per-wall constants, cached on the wall bytes (walls are usually static).
+
+    Returns end-cap disc centres (2W,) (empty for thin walls), and for the (offset) sides:
+    starts A, edges e = B - A, minus the edges, and the foot factor -conj(e) / |e|^2.
+    """
+    walls = np.frombuffer(raw, dtype=np.float64).reshape(-1, 4)
+    starts = walls[:, 0] + 1j * walls[:, 1]
+    edges = (walls[:, 2] + 1j * walls[:, 3]) - starts
+    caps = np.zeros(0, dtype=np.complex128)
+    if wall_radius > 0.0:  # a capsule = its two end discs + its two sides offset by the radius
+        caps = np.concatenate((starts, starts + edges))
+        shift = (1j * wall_radius) * edges / np.abs(edges)
+        starts = np.concatenate((starts + shift, starts - shift))
+        edges = np.concatenate((edges, edges))
+    terms = (caps, starts, edges, -edges, -np.conj(edges) / (edges * np.conj(edges)).real)
+    for a in terms:
+        a.flags.writeable = False
+    return terms
+
+
 def _cone_vs_discs(
     origins: np.ndarray,
     axes_conj: np.ndarray,
@@ -63,7 +85,7 @@ def _cone_vs_discs(
     ``half_turn`` is ``exp(1j * half_angle)``. The cone is not cut at the range and the result is
     not clamped at 0 (negative = apex inside the disc): the caller does both after reducing.
     """
-    local = centres[:, None] * axes_conj[None, :] - (origins * axes_conj)[None, :]
+    local = (centres[:, None] - origins[None, :]) * axes_conj[None, :]
     right = local * half_turn  # centre seen from the right edge ray, mirrored below
     left = local * half_turn.conjugate()  # centre seen from the left edge ray
     # Mirror the centre onto the left side (the cone is symmetric): (p, q) = projection on and
@@ -82,24 +104,26 @@ def _cone_vs_segments(
     inward_conj: np.ndarray,
     starts: np.ndarray,
     edges: np.ndarray,
+    neg_edges: np.ndarray,
+    foot_factor: np.ndarray,
 ) -> np.ndarray:
     """Distance (W, S) from each sensor apex to the nearest point of each segment in its cone.
 
-    ``inward_conj`` (2, S) holds the conjugate inward normals of each cone's two edge lines, so
-    ``Re(inward_conj * v)`` is the dot product ``n . v``. The cone (half-angle < 90 deg) is the
-    intersection of the two half-planes ``n . (x - o) >= 0``; each clips the segment parameter
-    ``t`` of ``A + t (B - A)`` to a half-line. The range is not applied here.
+    ``inward_conj`` (2, 1, S) holds the conjugate inward normals of each cone's two edge lines,
+    so ``Re(inward_conj * v)`` is the dot product ``n . v``. The cone (half-angle < 90 deg) is the
+    intersection of the two half-planes ``n . (x - o) >= 0``; each clips the parameter ``t`` of
+    ``A + t (B - A)`` to a half-line. The range is not applied here.
     """
     rel = starts[:, None] - origins[None, :]  # A - o, (W, S)
-    offset = (inward_conj[:, None, :] * rel[None, :, :]).real  # n . (A - o), (2, W, S)
-    slope = (inward_conj[:, None, :] * np.negative(edges)[None, :, None]).real  # -n . (B - A)
+    offset = (inward_conj * rel).real  # n . (A - o), (2, W, S)
+    slope = (inward_conj * neg_edges[:, None]).real  # -n . (B - A)
     bound = offset / slope  # t where the segment crosses the edge line (+-inf or nan if parallel)
     is_lower = slope <= 0.0  # entering the half-plane: t >= bound (parallel: vacuous or empty)
     lo_pair = np.where(is_lower, bound, -np.inf)
     hi_pair = np.where(is_lower, np.inf, bound)
     lo = np.fmax(np.fmax(lo_pair[0], lo_pair[1]), 0.0)  # fmax: nan (on the edge line) is vacuous
     hi = np.fmin(np.fmin(hi_pair[0], hi_pair[1]), 1.0)
-    foot = (rel * (-np.conj(edges) / (edges * np.conj(edges)).real)[:, None]).real
+    foot = (rel * foot_factor[:, None]).real  # unconstrained nearest parameter
     t = np.minimum(np.maximum(foot, lo), hi)  # convex in t: clamp the foot into [lo, hi]
     dist = np.abs(rel + t * edges[:, None])
     return np.where(lo <= hi, dist, np.inf)
@@ -131,39 +155,34 @@ def scan(
         nothing is inside the cone. A sensor whose apex lies inside another robot reads 0.
     """
     poses = np.asarray(poses, dtype=np.float64)
-    walls = np.asarray(walls, dtype=np.float64).reshape(-1, 4)
-    n_robots, n_walls = poses.shape[0], walls.shape[0]
+    walls = np.ascontiguousarray(walls, dtype=np.float64)
+    n_robots = poses.shape[0]
     units = _bearing_units(bearings)
     n_sensors = units.shape[0]
     half_turn = complex(math.cos(0.5 * aperture_rad), math.sin(0.5 * aperture_rad))
 
     centres = poses[:, 0] + 1j * poses[:, 1]
-    axes_conj = (np.exp(-1j * poses[:, 2])[:, None] * units.conjugate()[None, :]).ravel()
-    origins = (centres[:, None] + body_radius * units[None, :] * np.exp(1j * poses[:, 2])[:, None]).ravel()
+    axes = (np.exp(1j * poses[:, 2])[:, None] * units).ravel()  # (S,) unit sensor axes
+    origins = np.repeat(centres, n_sensors) + body_radius * axes
+    axes_conj = axes.conjugate()
+    caps, starts, edges, neg_edges, foot_factor = _wall_terms(walls.tobytes(), wall_radius)
 
     with np.errstate(invalid="ignore", divide="ignore"):
-        if n_walls and wall_radius > 0.0:  # a capsule = its two end discs + its two sides
-            ends = np.concatenate((walls[:, 0] + 1j * walls[:, 1], walls[:, 2] + 1j * walls[:, 3]))
-            discs = np.concatenate((centres, ends))
-            radii = np.concatenate((np.full(n_robots, body_radius), np.full(2 * n_walls, wall_radius)))[:, None]
+        if caps.size:
+            discs = np.concatenate((centres, caps))
+            radii = np.full((discs.shape[0], 1), wall_radius)
+            radii[:n_robots] = body_radius
         else:
             discs, radii = centres, body_radius
         dist = _cone_vs_discs(origins, axes_conj, discs, radii, half_turn)
         np.putmask(dist[:n_robots], _self_mask(n_robots, n_sensors), np.inf)
         nearest = dist.min(axis=0)
-        if n_walls:
-            starts = walls[:, 0] + 1j * walls[:, 1]
-            edges = (walls[:, 2] - walls[:, 0]) + 1j * (walls[:, 3] - walls[:, 1])
-            if wall_radius > 0.0:
-                shift = (1j * wall_radius) * edges / np.abs(edges)
-                starts = np.concatenate((starts + shift, starts - shift))
-                edges = np.concatenate((edges, edges))
-            # inward normals of the left/right edge lines: axis * e^{+-i half} * (-+i)
-            turns = np.array([1j * half_turn.conjugate(), -1j * half_turn])
-            inward_conj = turns[:, None] * axes_conj[None, :]
-            seg = _cone_vs_segments(origins, inward_conj, starts, edges)
-            nearest = np.minimum(nearest, seg.min(axis=0), out=nearest)
-    nearest = np.maximum(nearest, 0.0, out=nearest)
+        if starts.size:
+            # inward normals of the left / right edge lines: axis * e^{+-i half} * (-+i)
+            turns = np.array([[[1j * half_turn.conjugate()]], [[-1j * half_turn]]])
+            seg = _cone_vs_segments(origins, turns * axes_conj, starts, edges, neg_edges, foot_factor)
+            np.minimum(nearest, seg.min(axis=0), out=nearest)
+    np.maximum(nearest, 0.0, out=nearest)
     nearest[nearest > range_m] = np.inf
     return nearest.reshape(n_robots, n_sensors)
 
