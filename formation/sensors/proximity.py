@@ -52,6 +52,15 @@ def _bearing_units(bearings: Sequence[float] | np.ndarray) -> np.ndarray:
 
 
 @lru_cache(maxsize=16)
+def _edge_turns(half_turn: complex) -> np.ndarray:
+    """(2, 1, 1) factors turning a conjugate axis into the conjugate inward normals of the left
+    and right edge lines: conj(axis * e^{+i half} * -i) and conj(axis * e^{-i half} * +i)."""
+    turns = np.array([1j * half_turn.conjugate(), -1j * half_turn]).reshape(2, 1, 1)
+    turns.flags.writeable = False
+    return turns
+
+
+@lru_cache(maxsize=16)
 def _wall_terms(raw: bytes, wall_radius: float) -> tuple[np.ndarray, ...]:
     """Per-wall constants, cached on the wall bytes (walls are usually static).
 
@@ -162,9 +171,9 @@ def scan(
     half_turn = complex(math.cos(0.5 * aperture_rad), math.sin(0.5 * aperture_rad))
 
     centres = poses[:, 0] + 1j * poses[:, 1]
-    axes = (np.exp(1j * poses[:, 2])[:, None] * units).ravel()  # (S,) unit sensor axes
-    origins = np.repeat(centres, n_sensors) + body_radius * axes
-    axes_conj = axes.conjugate()
+    axes = np.exp(1j * poses[:, 2])[:, None] * units  # (R, K) unit sensor axes
+    origins = (centres[:, None] + body_radius * axes).ravel()  # sensor apexes, sensor s = r * K + k
+    axes_conj = axes.conjugate().ravel()
     caps, starts, edges, neg_edges, foot_factor = _wall_terms(walls.tobytes(), wall_radius)
 
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -178,9 +187,8 @@ def scan(
         np.putmask(dist[:n_robots], _self_mask(n_robots, n_sensors), np.inf)
         nearest = dist.min(axis=0)
         if starts.size:
-            # inward normals of the left / right edge lines: axis * e^{+-i half} * (-+i)
-            turns = np.array([[[1j * half_turn.conjugate()]], [[-1j * half_turn]]])
-            seg = _cone_vs_segments(origins, turns * axes_conj, starts, edges, neg_edges, foot_factor)
+            inward_conj = _edge_turns(half_turn) * axes_conj
+            seg = _cone_vs_segments(origins, inward_conj, starts, edges, neg_edges, foot_factor)
             np.minimum(nearest, seg.min(axis=0), out=nearest)
     np.maximum(nearest, 0.0, out=nearest)
     nearest[nearest > range_m] = np.inf
