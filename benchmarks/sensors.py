@@ -13,6 +13,7 @@ front of a follower (the grid of tests/sensors/test_estimator.py), no walls, no 
 import argparse
 import math
 import platform
+import time
 import timeit
 
 import numpy as np
@@ -72,7 +73,9 @@ def build_space(poses: np.ndarray) -> pymunk.Space:
 
 
 def median_us(fn, number: int, repeat: int = 15) -> float:
-    return float(np.median(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6)
+    """Median process CPU time per call in us (CPU time: robust on a shared machine)."""
+    runs = timeit.repeat(fn, number=number, repeat=repeat, timer=time.process_time)
+    return float(np.median(runs) / number * 1e6)
 
 
 def timing() -> None:
@@ -80,6 +83,7 @@ def timing() -> None:
     fan3 = np.array([-0.5, 0.0, 0.5]) * APERTURE_RAD
     fan1deg = np.linspace(-0.5, 0.5, math.ceil(math.degrees(APERTURE_RAD)) + 1) * APERTURE_RAD
     print(f"{platform.processor() or platform.machine()}, numpy {np.__version__}, pymunk {pymunk.version}")
+    print("median CPU us per scan (all sensors of all robots), 4 box walls")
     print("robots | analytic scan us | pymunk 3 rays/cone us | pymunk 1-deg fan (41 rays) us")
     for n in (2, 5, 9, 17, 33):
         poses = layout(n, rng)
