@@ -1,7 +1,8 @@
 """IR sensor benchmarks: scan cost vs a Pymunk ray fan, and estimator accuracy.
 
     python benchmarks/sensors.py              # median us per scan, R = 2, 5, 9, 17, 33
-    python benchmarks/sensors.py --accuracy   # estimator vs ground truth on the placement grid
+    python benchmarks/sensors.py --accuracy [--aperture-deg A]  # estimator vs ground truth
+    python benchmarks/sensors.py --equivalence  # worst excess of the Pymunk fans (test layouts)
 
 Timing: robots scattered in a 1 m box arena (4 thin walls), default sensor profile. The Pymunk
 column casts ``segment_query_first`` rays from every sensor (3 rays per cone like Enki, or a fan at
@@ -94,7 +95,7 @@ def timing() -> None:
         print(f"{n:6d} | {analytic:16.1f} | {three:21.0f} | {dense:29.0f}")
 
 
-def grid_readings() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def grid_readings(aperture_rad: float = APERTURE_RAD) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(distances (G, 8), true centre distance (G,), true bearing (G,)) over the placement grid."""
     distances = np.linspace(0.08, 0.20, 25)
     bearings = np.radians(np.linspace(-60.0, 60.0, 49))
@@ -102,7 +103,7 @@ def grid_readings() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     for d in distances:
         for b in bearings:
             poses = np.array([[d * math.cos(b), d * math.sin(b), 0.0], [0.0, 0.0, 0.0]])
-            readings.append(scan(poses, np.zeros((0, 4)))[1])
+            readings.append(scan(poses, np.zeros((0, 4)), aperture_rad=aperture_rad)[1])
             err_d, err_b = absolute_errors(poses, 0.0)
             true_d.append(err_d[0])
             true_b.append(err_b[0])
@@ -128,7 +129,9 @@ def proposed_estimate(readings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return dist, beta
 
 
-def table_inversion_estimate(readings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def table_inversion_estimate(
+    readings: np.ndarray, aperture_rad: float = APERTURE_RAD
+) -> tuple[np.ndarray, np.ndarray]:
     """REFERENCE for what the readings can tell at best (not a proposal for the robot).
 
     Nearest neighbour, in front-sensor activation space, in a table of exact scans of a leader
@@ -139,7 +142,7 @@ def table_inversion_estimate(readings: np.ndarray) -> tuple[np.ndarray, np.ndarr
     for d in np.arange(0.074, 0.2101, 0.002):
         for b in np.radians(np.arange(-75.0, 75.01, 1.0)):
             poses = np.array([[d * math.cos(b), d * math.sin(b), 0.0], [0.0, 0.0, 0.0]])
-            table.append(activation(scan(poses, np.zeros((0, 4)))[1])[front])
+            table.append(activation(scan(poses, np.zeros((0, 4)), aperture_rad=aperture_rad)[1])[front])
             params.append((d, b))
     table_arr, params_arr = np.array(table), np.array(params)
     act = activation(readings)[:, front]
@@ -155,8 +158,9 @@ def summary(name: str, dist_err: np.ndarray, bear_err: np.ndarray) -> None:
     )
 
 
-def accuracy() -> None:
-    readings, true_d, true_b = grid_readings()
+def accuracy(aperture_rad: float) -> None:
+    readings, true_d, true_b = grid_readings(aperture_rad)
+    print(f"aperture {math.degrees(aperture_rad):.1f} deg")
     est_d, est_b, lost = estimate_from_readings(readings, optimal_distance=0.0)
     print(f"grid: {len(true_d)} placements (0.08-0.20 m x -60..60 deg), lost: {int(lost.sum())}")
     summary("pinned", est_d - true_d, est_b - true_b)
@@ -166,19 +170,55 @@ def accuracy() -> None:
         summary(f" |b| {lo}-{hi}", est_d[sel] - true_d[sel], est_b[sel] - true_b[sel])
     prop_d, prop_b = proposed_estimate(readings)
     summary("proposed", prop_d - true_d, prop_b - true_b)
-    tab_d, tab_b = table_inversion_estimate(readings)
+    tab_d, tab_b = table_inversion_estimate(readings, aperture_rad)
     summary("table", tab_d - true_d, tab_b - true_b)
     one = np.isfinite(readings[:, [0, 1, 2, 5, 6, 7]]).sum(axis=1) == 1
     print(f"placements seen by one front sensor only: {int(one.sum())};"
-          f" pinned max bearing error there {np.degrees(np.abs(est_b - true_b)[one]).max():.2f} deg,"
-          f" elsewhere {np.degrees(np.abs(est_b - true_b)[~one]).max():.2f} deg")
+          f" pinned max bearing error there {np.degrees(np.abs(est_b - true_b)[one]).max(initial=0.0):.2f} deg,"
+          f" elsewhere {np.degrees(np.abs(est_b - true_b)[~one]).max(initial=0.0):.2f} deg")
+
+
+def equivalence() -> None:
+    """Worst fan excess over the equivalence test's 1000 layouts (imports the test module)."""
+    import pathlib
+    import sys
+
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tests" / "sensors"))
+    import test_proximity_vs_pymunk as eq
+
+    rng = np.random.default_rng(20261212)  # the test's seed
+    worst, worst_ratio, total, finite, near_range_misses = 0.0, 0.0, 0, 0, 0
+    for _ in range(eq.N_LAYOUTS):
+        poses, walls, wall_radius, aperture = eq.random_layout(rng)
+        exact = scan(poses, walls, aperture_rad=aperture, wall_radius=wall_radius)
+        fan, spacing = eq.pymunk_fan(poses, walls, wall_radius, aperture)
+        kappa = min(BODY_RADIUS_M, wall_radius) if wall_radius > 0 else BODY_RADIUS_M
+        tol = eq.tangent_disc_excess(RANGE_M, kappa, spacing / 2) + eq.NUDGE
+        both = np.isfinite(exact) & np.isfinite(fan)
+        if both.any():
+            excess = float((fan[both] - exact[both]).max())
+            worst, worst_ratio = max(worst, excess), max(worst_ratio, excess / tol)
+        total += exact.size
+        finite += int(np.isfinite(exact).sum())
+        near_range_misses += int((np.isfinite(exact) & np.isinf(fan)).sum())
+    print(f"{eq.N_LAYOUTS} layouts, {total} readings, {finite} finite; worst fan - analytic"
+          f" {worst:.3g} m = {worst_ratio:.2f} x its tolerance; fan misses near the range:"
+          f" {near_range_misses}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--accuracy", action="store_true", help="estimator accuracy instead of timing")
+    parser.add_argument("--equivalence", action="store_true", help="stats of the Pymunk equivalence test")
+    parser.add_argument("--aperture-deg", type=float, default=math.degrees(APERTURE_RAD),
+                        help="cone aperture for --accuracy (default: the package default)")
     args = parser.parse_args()
-    accuracy() if args.accuracy else timing()
+    if args.equivalence:
+        equivalence()
+    elif args.accuracy:
+        accuracy(math.radians(args.aperture_deg))
+    else:
+        timing()
 
 
 if __name__ == "__main__":

@@ -31,8 +31,8 @@ BODY_RADIUS_M = 0.037
 IR_BEARINGS_DEG = (-17.0, -49.0, -90.0, -153.0, 153.0, 90.0, 49.0, 17.0)
 IR_BEARINGS_RAD = tuple(math.radians(b) for b in IR_BEARINGS_DEG)
 RANGE_M = 0.15
-APERTURE_RAD = math.radians(40.0)
-"""Default full cone angle (40 deg): see docs/sensors.md for why."""
+APERTURE_RAD = math.radians(70.0)
+"""Default full cone angle (70 deg): see docs/sensors.md for why."""
 
 _DEFAULT_BEARING_UNITS = np.exp(1j * np.asarray(IR_BEARINGS_RAD))
 

@@ -96,10 +96,10 @@ def test_estimator_vs_ground_truth_on_grid():
     # so the distance estimate can only overestimate.
     assert err[:, 0].min() > -1e-12
     # Bounds a bit above what benchmarks/sensors.py --accuracy measures (docs/sensors.md):
-    # distance max 3.1 mm, bearing mean 5.3 deg, max 17.9 deg.
-    assert dist.max() < 0.0035
-    assert math.degrees(ang.mean()) < 6.0
-    assert math.degrees(ang.max()) < 19.0
+    # distance max 2.9 mm, bearing mean 4.4 deg, max 14.7 deg.
+    assert dist.max() < 0.0031
+    assert math.degrees(ang.mean()) < 4.6
+    assert math.degrees(ang.max()) < 15.0
 
 
 def test_estimator_exact_dead_ahead_and_on_a_sensor_axis():
@@ -107,9 +107,10 @@ def test_estimator_exact_dead_ahead_and_on_a_sensor_axis():
     poses = np.array([[0.1, 0.0, 0.0], [0.0, 0.0, 0.0]])
     _, ae, _ = estimate_from_readings(scan(poses, np.zeros((0, 4)))[1:], optimal_distance=0.1)
     assert ae[0] == pytest.approx(0.0, abs=1e-12)
-    # on ps5's axis (+90 deg) at 0.09 m: only ps5 sees it -> bearing 90 deg, distance exact
+    # on ps5's axis (+90 deg) at 0.09 m, 40 deg cones: only ps5 sees it -> bearing 90 deg and
+    # the distance is exact (the nearest point is on the line of centres)
     poses = np.array([[0.0, 0.09, 0.0], [0.0, 0.0, 0.0]])
-    d = scan(poses, np.zeros((0, 4)))[1:]
+    d = scan(poses, np.zeros((0, 4)), aperture_rad=math.radians(40))[1:]
     assert np.isfinite(d[0]).sum() == 1
     de, ae, _ = estimate_from_readings(d, optimal_distance=0.1)
     assert de[0] == pytest.approx(0.09 - 0.1, abs=1e-12)

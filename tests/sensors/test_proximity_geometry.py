@@ -48,7 +48,7 @@ def test_pinned_constants():
     assert IR_BEARINGS_DEG == (-17, -49, -90, -153, 153, 90, 49, 17)
     assert np.allclose(np.degrees(IR_BEARINGS_RAD), IR_BEARINGS_DEG)
     # the default aperture must keep the ps1/ps6 claim below true (derived in that test)
-    assert math.radians(20) < APERTURE_RAD < math.radians(78)
+    assert APERTURE_RAD == pytest.approx(math.radians(70))
 
 
 @pytest.mark.parametrize("move", [(0.0, 0.0, 0.0), (1.3, -0.4, 2.1), (-5.0, 7.0, -3.0)])
@@ -60,18 +60,27 @@ def test_robot_dead_ahead_at_8cm_is_seen_by_ps0_and_ps7_only(move):
     assert seen.tolist() == [0, 7]
     # ps7 sits at +17 deg on the body: o = R (cos 17, sin 17) = (0.03538, 0.01082). From there the
     # centre (0.08, 0) is at atan2(-0.01082, 0.04462) = -13.6 deg, i.e. 30.6 deg right of the
-    # sensor axis. With the default 40 deg cone (half 20 deg) that is outside the cone, so the
-    # nearest point inside it lies on the right edge ray, at 17 - 20 = -3 deg from forward.
+    # sensor axis: inside the default 70 deg cone (half 35 deg), so the nearest point lies on the
+    # line of centres: d = |c - o| - R = sqrt(0.04462^2 + 0.01082^2) - 0.037 = 0.04591 - 0.037.
     o7 = sensor_origin(7)
     to_centre = math.atan2(0.0 - o7[1], 0.08 - o7[0])
     assert math.isclose(math.degrees(to_centre) - 17.0, -30.6, abs_tol=0.05)
-    # By hand: v = (cos -3, sin -3) = (0.99863, -0.05234), c - o = (0.04462, -0.01082);
-    # proj = 0.04512, |c - o|^2 = 0.0021077, perp^2 = 0.0021077 - 0.04512^2 = 0.0000717,
-    # hit = proj - sqrt(R^2 - perp^2) = 0.04512 - sqrt(0.001369 - 0.0000717) = 0.00910 m.
-    expected = ray_circle(o7, IR_BEARINGS_RAD[7] - HALF, (0.08, 0.0), R)
-    assert math.isclose(expected, 0.00910, abs_tol=1e-5)
+    assert 30.6 < math.degrees(HALF)
+    expected = math.hypot(0.08 - o7[0], 0.0 - o7[1]) - R
+    assert math.isclose(expected, 0.00891, abs_tol=1e-5)
     assert d[7] == pytest.approx(expected, abs=1e-12)
     assert d[0] == pytest.approx(expected, abs=1e-12)  # mirror image
+    # The same edge-ray case with a 40 deg cone: the centre is then outside it, and the nearest
+    # point lies on the inner edge ray at 17 - 20 = -3 deg from forward. By hand:
+    # v = (cos -3, sin -3) = (0.99863, -0.05234), c - o = (0.04462, -0.01082);
+    # proj = 0.04512, |c - o|^2 = 0.0021077, perp^2 = 0.0021077 - 0.04512^2 = 0.0000717,
+    # hit = proj - sqrt(R^2 - perp^2) = 0.04512 - sqrt(0.001369 - 0.0000717) = 0.00910 m.
+    narrow = scan(poses, NO_WALLS, aperture_rad=math.radians(40))[1]
+    assert np.flatnonzero(np.isfinite(narrow)).tolist() == [0, 7]
+    edge = ray_circle(o7, IR_BEARINGS_RAD[7] - math.radians(20), (0.08, 0.0), R)
+    assert math.isclose(edge, 0.00910, abs_tol=1e-5)
+    assert narrow[7] == pytest.approx(edge, abs=1e-12)
+    assert narrow[0] == pytest.approx(edge, abs=1e-12)
     # ps1 at -49 deg: the centre is at 75.6 deg from its axis and the disc spans +-36.4 deg
     # around that (asin(R / 0.0623)), so it starts 39.2 deg off axis: outside a cone of < 78 deg.
     o1 = sensor_origin(1)
@@ -137,14 +146,17 @@ def test_thin_wall_distances():
     # Robot at the origin facing +x, wall x = 0.1 from y = -1 to 1.
     wall = np.array([[0.1, -1.0, 0.1, 1.0]])
     d = scan(np.array([[0.0, 0.0, 0.0]]), wall)[0]
-    # ps0/ps7 (+-17 deg): the perpendicular from the apex (0 deg) is 17 < 20 deg off axis.
+    # ps0/ps7 (+-17 deg): the perpendicular from the apex (0 deg) is 17 < 35 deg off axis.
     assert d[0] == pytest.approx(0.1 - R * math.cos(math.radians(17)), abs=1e-12)
     assert d[7] == pytest.approx(d[0], abs=1e-12)
-    # ps1/ps6 (+-49 deg): the perpendicular is 49 deg off axis; nearest is the edge ray at 29 deg.
+    # ps1/ps6 (+-49 deg): the perpendicular is 49 deg off axis, outside the 35 deg half-angle;
+    # the nearest point is on the inner edge ray, at 49 - 35 = 14 deg from forward.
+    assert math.radians(49) > HALF
     expected = (0.1 - R * math.cos(math.radians(49))) / math.cos(math.radians(49) - HALF)
     assert d[1] == pytest.approx(expected, abs=1e-12)
     assert d[6] == pytest.approx(expected, abs=1e-12)
-    # ps2/ps5 (+-90 deg): nearest edge at 70 deg hits at 0.1 / cos 70 = 0.29 m > range.
+    # ps2/ps5 (+-90 deg): nearest edge at 55 deg hits at 0.1 / cos 55 = 0.174 m > range.
+    assert 0.1 / math.cos(math.pi / 2 - HALF) > RANGE_M
     assert np.isinf(d[[2, 3, 4, 5]]).all()
 
 
@@ -170,16 +182,17 @@ def test_wall_behind_sensor_not_seen():
     wall = np.array([[-0.1, -1.0, -0.1, 1.0]])
     d = scan(np.array([[0.0, 0.0, 0.0]]), wall)[0]
     assert np.isinf(d[[0, 1, 2, 5, 6, 7]]).all()
-    # ps3/ps4 at +-153 deg: perpendicular is 27 deg off axis, nearest on the edge at 180 - 7 deg.
-    expected = (0.1 + R * math.cos(math.radians(153))) / math.cos(math.radians(27) - HALF)
-    assert d[3] == pytest.approx(expected, abs=1e-12)
+    # ps3/ps4 at +-153 deg: the perpendicular (180 deg) is 27 deg off axis, inside the cone.
+    assert math.radians(27) < HALF
+    assert d[3] == pytest.approx(0.1 + R * math.cos(math.radians(153)), abs=1e-12)
+    assert d[4] == pytest.approx(d[3], abs=1e-12)
 
 
 def test_wall_parallel_to_an_edge_ray():
-    # ps7's left edge ray points at 17 + 20 = 37 deg. A wall along that exact direction, 2 cm to
+    # ps7's left edge ray points at 17 + 35 = 52 deg. A wall along that exact direction, 2 cm to
     # its right (the cone side), starting abreast of the apex: the slope against the left edge is
     # exactly 0 (a division by zero inside scan). The wall enters the cone where the right edge
-    # ray, at the aperture angle (40 deg) from the wall, meets it: at 0.02 / sin(40 deg).
+    # ray, at the aperture angle (70 deg) from the wall, meets it: at 0.02 / sin(70 deg).
     b = IR_BEARINGS_RAD[7] + HALF
     o7 = sensor_origin(7)
     start = (o7[0] + 0.02 * math.sin(b), o7[1] - 0.02 * math.cos(b))
