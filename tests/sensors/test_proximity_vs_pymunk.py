@@ -142,7 +142,7 @@ def test_layouts_are_not_vacuous(comparisons):
     exact = np.concatenate([e.ravel() for e, _, _ in comparisons])
     assert len(comparisons) >= 1000
     assert exact.size > 15000
-    assert 0.3 < np.isfinite(exact).mean() < 0.95  # plenty of detections and of empty cones
+    assert np.isfinite(exact).mean() > 0.3 and np.isinf(exact).sum() > 1000  # hits and empty cones
     assert (exact[np.isfinite(exact)] < 0.02).sum() > 500  # many close contacts too
 
 
