@@ -6,7 +6,7 @@
 
 Timing: robots scattered in a 1 m box arena (4 thin walls), default sensor profile. The Pymunk
 column casts ``segment_query_first`` rays from every sensor (3 rays per cone like Enki, or a fan at
-1 deg spacing like the equivalence test) in a prepared Space; it is what the analytic pass
+1 deg spacing like the equivalence test: 71 rays at the default 70 deg) in a prepared Space; it is what the analytic pass
 replaces. Accuracy: a leader placed at centre distances 0.08-0.20 m and bearings -60..60 deg in
 front of a follower (the grid of tests/sensors/test_estimator.py), no walls, no noise.
 """
@@ -85,14 +85,16 @@ def timing() -> None:
     fan1deg = np.linspace(-0.5, 0.5, math.ceil(math.degrees(APERTURE_RAD)) + 1) * APERTURE_RAD
     print(f"{platform.processor() or platform.machine()}, numpy {np.__version__}, pymunk {pymunk.version}")
     print("median CPU us per scan (all sensors of all robots), 4 box walls")
-    print("robots | analytic scan us | pymunk 3 rays/cone us | pymunk 1-deg fan (41 rays) us")
+    print(f"robots | analytic scan us | pymunk 3 rays/cone us | pymunk 1-deg fan ({len(fan1deg)} rays) us")
     for n in (2, 5, 9, 17, 33):
         poses = layout(n, rng)
         space = build_space(poses)
+        scan(poses, BOX)  # warm the per-wall cache
         analytic = median_us(lambda: scan(poses, BOX), number=2000)
         three = median_us(lambda: pymunk_fan_scan(space, poses, fan3), number=max(1, 200 // n))
         dense = median_us(lambda: pymunk_fan_scan(space, poses, fan1deg), number=max(1, 20 // n), repeat=5)
         print(f"{n:6d} | {analytic:16.1f} | {three:21.0f} | {dense:29.0f}")
+    print("(1 m box arena; thin walls. Pymunk column: a prepared Space, queries only.)")
 
 
 def grid_readings(aperture_rad: float = APERTURE_RAD) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
