@@ -70,6 +70,8 @@ def _wall_terms(raw: bytes, wall_radius: float) -> tuple[np.ndarray, ...]:
     walls = np.frombuffer(raw, dtype=np.float64).reshape(-1, 4)
     starts = walls[:, 0] + 1j * walls[:, 1]
     edges = (walls[:, 2] + 1j * walls[:, 3]) - starts
+    if np.any(edges == 0):
+        raise ValueError("walls must have non-zero length")
     caps = np.zeros(0, dtype=np.complex128)
     if wall_radius > 0.0:  # a capsule = its two end discs + its two sides offset by the radius
         caps = np.concatenate((starts, starts + edges))
@@ -165,6 +167,8 @@ def scan(
     """
     poses = np.asarray(poses, dtype=np.float64)
     walls = np.ascontiguousarray(walls, dtype=np.float64)
+    if poses.ndim != 2 or poses.shape[1] != 3 or (walls.size and (walls.ndim != 2 or walls.shape[1] != 4)):
+        raise ValueError(f"expected poses (R, 3) and walls (W, 4), got {poses.shape} and {walls.shape}")
     n_robots = poses.shape[0]
     units = _bearing_units(bearings)
     n_sensors = units.shape[0]

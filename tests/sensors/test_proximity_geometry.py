@@ -231,3 +231,13 @@ def test_activation():
     d = np.array([0.0, 0.075, RANGE_M, np.inf])
     np.testing.assert_allclose(activation(d), [1.0, 0.5, 0.0, 0.0])
     np.testing.assert_allclose(activation(np.array([0.05]), range_m=0.1), [0.5])
+
+
+def test_bad_shapes_and_degenerate_walls_are_rejected():
+    with pytest.raises(ValueError):
+        scan(np.zeros((2, 2)), NO_WALLS)
+    with pytest.raises(ValueError):
+        scan(np.zeros((1, 3)), np.zeros((2, 3)))
+    with pytest.raises(ValueError):
+        scan(np.zeros((1, 3)), np.array([[0.1, 0.1, 0.1, 0.1]]))
+    assert scan(np.zeros((1, 3)), np.zeros((0,))).shape == (1, 8)  # "no walls" in any empty shape
