@@ -5,10 +5,11 @@
     python benchmarks/sensors.py --equivalence  # worst excess of the Pymunk fans (test layouts)
 
 Timing: robots scattered in a 1 m box arena (4 thin walls), default sensor profile. The Pymunk
-column casts ``segment_query_first`` rays from every sensor (3 rays per cone like Enki, or a fan at
-1 deg spacing like the equivalence test: 71 rays at the default 70 deg) in a prepared Space; it is what the analytic pass
-replaces. Accuracy: a leader placed at centre distances 0.08-0.20 m and bearings -60..60 deg in
-front of a follower (the grid of tests/sensors/test_estimator.py), no walls, no noise.
+column casts ``segment_query_first`` rays from every sensor (3 rays per cone like Enki, or a fan
+at 1 deg spacing like the equivalence test: 71 rays at the default 70 deg) in a prepared Space; it
+is what the analytic pass replaces. Accuracy: a leader placed at centre distances 0.08-0.20 m and
+bearings -60..60 deg in front of a follower (the grid of tests/sensors/test_estimator.py), no
+walls, no noise.
 """
 
 import argparse
@@ -83,16 +84,20 @@ def timing() -> None:
     rng = np.random.default_rng(0)
     fan3 = np.array([-0.5, 0.0, 0.5]) * APERTURE_RAD
     fan1deg = np.linspace(-0.5, 0.5, math.ceil(math.degrees(APERTURE_RAD)) + 1) * APERTURE_RAD
-    print(f"{platform.processor() or platform.machine()}, numpy {np.__version__}, pymunk {pymunk.version}")
+    machine = platform.processor() or platform.machine()
+    print(f"{machine}, numpy {np.__version__}, pymunk {pymunk.version}")
     print("median CPU us per scan (all sensors of all robots), 4 box walls")
-    print(f"robots | analytic scan us | pymunk 3 rays/cone us | pymunk 1-deg fan ({len(fan1deg)} rays) us")
+    print("robots | analytic scan us | pymunk 3 rays/cone us"
+          f" | pymunk 1-deg fan ({len(fan1deg)} rays) us")
     for n in (2, 5, 9, 17, 33):
         poses = layout(n, rng)
         space = build_space(poses)
         scan(poses, BOX)  # warm the per-wall cache
         analytic = median_us(lambda: scan(poses, BOX), number=2000)
         three = median_us(lambda: pymunk_fan_scan(space, poses, fan3), number=max(1, 200 // n))
-        dense = median_us(lambda: pymunk_fan_scan(space, poses, fan1deg), number=max(1, 20 // n), repeat=5)
+        dense = median_us(
+            lambda: pymunk_fan_scan(space, poses, fan1deg), number=max(1, 20 // n), repeat=5
+        )
         print(f"{n:6d} | {analytic:16.1f} | {three:21.0f} | {dense:29.0f}")
     print("(1 m box arena; thin walls. Pymunk column: a prepared Space, queries only.)")
 
@@ -144,7 +149,8 @@ def table_inversion_estimate(
     for d in np.arange(0.074, 0.2101, 0.002):
         for b in np.radians(np.arange(-75.0, 75.01, 1.0)):
             poses = np.array([[d * math.cos(b), d * math.sin(b), 0.0], [0.0, 0.0, 0.0]])
-            table.append(activation(scan(poses, np.zeros((0, 4)), aperture_rad=aperture_rad)[1])[front])
+            readings = scan(poses, np.zeros((0, 4)), aperture_rad=aperture_rad)[1]
+            table.append(activation(readings)[front])
             params.append((d, b))
     table_arr, params_arr = np.array(table), np.array(params)
     act = activation(readings)[:, front]
@@ -155,7 +161,8 @@ def table_inversion_estimate(
 def summary(name: str, dist_err: np.ndarray, bear_err: np.ndarray) -> None:
     ad, ab = np.abs(dist_err) * 1e3, np.degrees(np.abs(bear_err))
     print(
-        f"{name:9s} distance mm: mean {ad.mean():.2f} p95 {np.percentile(ad, 95):.2f} max {ad.max():.2f}"
+        f"{name:9s} distance mm: mean {ad.mean():.2f} p95 {np.percentile(ad, 95):.2f}"
+        f" max {ad.max():.2f}"
         f" | bearing deg: mean {ab.mean():.2f} p95 {np.percentile(ab, 95):.2f} max {ab.max():.2f}"
     )
 
@@ -175,9 +182,10 @@ def accuracy(aperture_rad: float) -> None:
     tab_d, tab_b = table_inversion_estimate(readings, aperture_rad)
     summary("table", tab_d - true_d, tab_b - true_b)
     one = np.isfinite(readings[:, [0, 1, 2, 5, 6, 7]]).sum(axis=1) == 1
+    bearing_err = np.degrees(np.abs(est_b - true_b))
     print(f"placements seen by one front sensor only: {int(one.sum())};"
-          f" pinned max bearing error there {np.degrees(np.abs(est_b - true_b)[one]).max(initial=0.0):.2f} deg,"
-          f" elsewhere {np.degrees(np.abs(est_b - true_b)[~one]).max(initial=0.0):.2f} deg")
+          f" pinned max bearing error there {bearing_err[one].max(initial=0.0):.2f} deg,"
+          f" elsewhere {bearing_err[~one].max(initial=0.0):.2f} deg")
 
 
 def equivalence() -> None:
@@ -210,8 +218,8 @@ def equivalence() -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--accuracy", action="store_true", help="estimator accuracy instead of timing")
-    parser.add_argument("--equivalence", action="store_true", help="stats of the Pymunk equivalence test")
+    parser.add_argument("--accuracy", action="store_true", help="estimator accuracy, not timing")
+    parser.add_argument("--equivalence", action="store_true", help="Pymunk equivalence stats")
     parser.add_argument("--aperture-deg", type=float, default=math.degrees(APERTURE_RAD),
                         help="cone aperture for --accuracy (default: the package default)")
     args = parser.parse_args()

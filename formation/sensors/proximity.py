@@ -167,11 +167,14 @@ def scan(
     """
     poses = np.asarray(poses, dtype=np.float64)
     walls = np.ascontiguousarray(walls, dtype=np.float64)
-    if poses.ndim != 2 or poses.shape[1] != 3 or (walls.size and (walls.ndim != 2 or walls.shape[1] != 4)):
-        raise ValueError(f"expected poses (R, 3) and walls (W, 4), got {poses.shape} and {walls.shape}")
+    bad_walls = walls.size and (walls.ndim != 2 or walls.shape[1] != 4)
+    if poses.ndim != 2 or poses.shape[1] != 3 or bad_walls:
+        raise ValueError(f"expected poses (R, 3), walls (W, 4); got {poses.shape}, {walls.shape}")
     n_robots = poses.shape[0]
     units = _bearing_units(bearings)
     n_sensors = units.shape[0]
+    if n_robots == 0:
+        return np.empty((0, n_sensors))
     half_turn = complex(math.cos(0.5 * aperture_rad), math.sin(0.5 * aperture_rad))
 
     centres = poses[:, 0] + 1j * poses[:, 1]

@@ -18,7 +18,8 @@ R = BODY_RADIUS_M
 
 def test_wrap_angle_half_open_interval():
     x = np.array([0.0, math.pi, -math.pi, 3 * math.pi, 2 * math.pi + 0.1, -0.1 - 2 * math.pi])
-    np.testing.assert_allclose(wrap_angle(x), [0.0, math.pi, math.pi, math.pi, 0.1, -0.1], atol=1e-12)
+    expected = [0.0, math.pi, math.pi, math.pi, 0.1, -0.1]
+    np.testing.assert_allclose(wrap_angle(x), expected, atol=1e-12)
 
 
 def test_absolute_errors_by_hand():
@@ -83,7 +84,8 @@ def grid_errors():
     for d, b in zip(dd.ravel(), bb.ravel()):
         poses = np.array([[d * math.cos(b), d * math.sin(b), 0.7], [0.0, 0.0, 0.0]])
         truth_d, truth_a = absolute_errors(poses, 0.12)
-        est_d, est_a, lost = estimate_from_readings(scan(poses, np.zeros((0, 4)))[1:], optimal_distance=0.12)
+        readings = scan(poses, np.zeros((0, 4)))[1:]
+        est_d, est_a, lost = estimate_from_readings(readings, optimal_distance=0.12)
         rows.append((est_d[0] - truth_d[0], est_a[0] - truth_a[0], lost[0]))
     return np.array(rows)
 

@@ -70,7 +70,8 @@ def test_ambient_offset_in_activation_space_by_hand():
     rng = np.random.default_rng(0)
     d = np.array([0.075, np.inf, 0.0, 0.14])  # activations 0.5, 0, 1, 0.0667
     out = ambient_light_offset(d, 0.1, 0.0, rng)
-    np.testing.assert_allclose(out, [RANGE_M * 0.4, RANGE_M * 0.9, 0.0, RANGE_M * (1 - 0.1 - 1 / 15)])
+    expected = [RANGE_M * 0.4, RANGE_M * 0.9, 0.0, RANGE_M * (1 - 0.1 - 1 / 15)]
+    np.testing.assert_allclose(out, expected)
     dark = ambient_light_offset(d, -0.1, 0.0, rng)
     np.testing.assert_allclose(dark[[0, 2]], [RANGE_M * 0.6, RANGE_M * 0.1])
     assert np.isinf(dark[[1, 3]]).all()  # weak reading vanishes

@@ -213,7 +213,8 @@ def test_rigid_motion_invariance():
             transform(np.column_stack([walls[:, :2], np.zeros(2)]), dx, dy, rot)[:, :2],
             transform(np.column_stack([walls[:, 2:], np.zeros(2)]), dx, dy, rot)[:, :2],
         ])
-        np.testing.assert_allclose(scan(transform(poses, dx, dy, rot), moved_walls), base, atol=1e-12)
+        moved = scan(transform(poses, dx, dy, rot), moved_walls)
+        np.testing.assert_allclose(moved, base, atol=1e-12)
 
 
 def test_custom_bearings_aperture_and_range():
@@ -241,3 +242,4 @@ def test_bad_shapes_and_degenerate_walls_are_rejected():
     with pytest.raises(ValueError):
         scan(np.zeros((1, 3)), np.array([[0.1, 0.1, 0.1, 0.1]]))
     assert scan(np.zeros((1, 3)), np.zeros((0,))).shape == (1, 8)  # "no walls" in any empty shape
+    assert scan(np.zeros((0, 3)), NO_WALLS).shape == (0, 8)

@@ -39,7 +39,8 @@ NUDGE = 1e-7
 
 
 def tangent_disc_excess(d: float, kappa: float, delta: float) -> float:
-    """Extra distance of a ray off by delta to a disc of radius kappa whose nearest point is at d."""
+    """Extra distance along a ray off by delta, to a disc of radius kappa whose nearest point is
+    at distance d."""
     if math.isinf(kappa):
         return d / math.cos(delta) - d
     big = d + kappa
@@ -57,8 +58,11 @@ def random_layout(rng):
     """Robots inside a thin-or-capsule box arena, plus a few free walls; nothing overlaps."""
     side = rng.uniform(0.25, 0.5)
     wall_radius = 0.0 if rng.random() < 0.5 else rng.uniform(0.005, 0.02)
-    aperture = APERTURE_RAD if rng.random() < 0.5 else rng.uniform(math.radians(10), math.radians(120))
-    box = np.array([[0, 0, side, 0], [side, 0, side, side], [side, side, 0, side], [0, side, 0, 0]], float)
+    aperture = APERTURE_RAD
+    if rng.random() >= 0.5:
+        aperture = rng.uniform(math.radians(10), math.radians(120))
+    corners = [(0, 0), (side, 0), (side, side), (0, side)]
+    box = np.array([[*corners[i], *corners[(i + 1) % 4]] for i in range(4)], dtype=np.float64)
     clear = BODY_RADIUS_M + wall_radius + MARGIN
     centres: list[np.ndarray] = []
     for _ in range(rng.integers(1, 7)):
