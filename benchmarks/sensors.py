@@ -8,7 +8,7 @@ Timing: robots scattered in a 1 m box arena (4 thin walls), default sensor profi
 column casts ``segment_query_first`` rays from every sensor (3 rays per cone like Enki, or a fan
 at 1 deg spacing like the equivalence test: 71 rays at the default 70 deg) in a prepared Space; it
 is what the analytic pass replaces. Accuracy: a leader placed at centre distances 0.08-0.20 m and
-bearings -60..60 deg in front of a follower (the grid of tests/sensors/test_estimator.py), no
+bearings -60..60 deg in front of a follower (the grid of tests/sensors/test_sensor_estimator.py), no
 walls, no noise.
 """
 

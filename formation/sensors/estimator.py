@@ -7,6 +7,7 @@ bearing of the robot in front relative to the follower's heading, in (-pi, pi], 
 algorithm documented in docs/sensors.md (the embedded runtime re-implements it exactly).
 """
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -49,16 +50,22 @@ def estimate_from_readings(
 
     Pinned algorithm, over the sensors in ``use`` only (``inf`` = nothing seen):
     lost = no finite reading; a_k = 1 - d_k / range_m (0 for inf);
-    distance = min_k d_k + 2 * body_radius; bearing = atan2(sum a_k sin b_k, sum a_k cos b_k);
+    distance = min_k d_k + 2 * body_radius; bearing = atan2(sum a_k sin b_k, sum a_k cos b_k),
+    summed in the order of ``use`` starting from 0.0;
     distance_error = distance - optimal_distance, angular_error = bearing; both 0.0 where lost.
     """
-    idx = np.asarray(use, dtype=np.intp)
-    d = np.asarray(distances, dtype=np.float64)[:, idx]
-    b = np.asarray(bearings, dtype=np.float64)[idx]
-    nearest = d.min(axis=1)
+    d = np.asarray(distances, dtype=np.float64)
+    nearest = np.full(d.shape[0], np.inf)
+    s = np.zeros(d.shape[0])
+    c = np.zeros(d.shape[0])
+    for k in use:  # in sensor index order, with math.sin/cos: bit-identical to embedded/
+        nearest = np.minimum(nearest, d[:, k])
+        a = np.maximum(1.0 - d[:, k] / range_m, 0.0)  # inf -> 0
+        s = s + a * math.sin(bearings[k])
+        c = c + a * math.cos(bearings[k])
     lost = ~np.isfinite(nearest)
-    act = np.maximum(1.0 - d / range_m, 0.0)  # inf -> 0
-    bearing = np.arctan2(act @ np.sin(b), act @ np.cos(b))
     distance_error = np.where(lost, 0.0, nearest + 2.0 * body_radius - optimal_distance)
+    # math.atan2, not np.arctan2: numpy's differs from libm by an ulp at times.
+    bearing = np.array([math.atan2(y, x) for y, x in zip(s.tolist(), c.tolist())])
     angular_error = np.where(lost, 0.0, bearing)
     return distance_error, angular_error, lost

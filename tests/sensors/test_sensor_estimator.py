@@ -125,3 +125,25 @@ def test_beyond_range_is_lost():
     _, _, lost = estimate_from_readings(scan(poses, np.zeros((0, 4)))[1:], optimal_distance=0.1)
     assert lost[0]
     assert len(IR_BEARINGS_RAD) == 8
+
+
+def sequential_reference(row, use=FRONT_SENSORS, optimal=0.1):
+    """Plain-Python form of the pinned algorithm, summed in sensor order (as embedded/ does)."""
+    nearest, s, c = math.inf, 0.0, 0.0
+    for k in use:
+        nearest = min(nearest, row[k])
+        a = 1.0 - row[k] / RANGE_M
+        if a > 0.0:
+            s += a * math.sin(IR_BEARINGS_RAD[k])
+            c += a * math.cos(IR_BEARINGS_RAD[k])
+    if nearest == math.inf:
+        return 0.0, 0.0, True
+    return nearest + 2.0 * R - optimal, math.atan2(s, c), False
+
+
+def test_bit_identical_to_sequential_python():
+    rng = np.random.default_rng(5)
+    d = np.where(rng.random((3000, 8)) < 0.4, rng.uniform(0.0, 0.16, (3000, 8)), np.inf)
+    de, ae, lost = estimate_from_readings(d, optimal_distance=0.1)
+    for i in range(d.shape[0]):
+        assert (de[i], ae[i], bool(lost[i])) == sequential_reference(d[i].tolist())
