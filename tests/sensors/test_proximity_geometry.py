@@ -243,3 +243,22 @@ def test_bad_shapes_and_degenerate_walls_are_rejected():
         scan(np.zeros((1, 3)), np.array([[0.1, 0.1, 0.1, 0.1]]))
     assert scan(np.zeros((1, 3)), np.zeros((0,))).shape == (1, 8)  # "no walls" in any empty shape
     assert scan(np.zeros((0, 3)), NO_WALLS).shape == (0, 8)
+
+
+def test_degenerate_alignments_never_leak_nan():
+    # Touching robots, headings on the sensor/edge angles, walls through apexes and along axes.
+    angles = [0.0, math.pi / 2, math.pi, IR_BEARINGS_RAD[0], HALF, -HALF, IR_BEARINGS_RAD[7] + HALF]
+    walls = np.array([[-0.3, 0.0, 0.3, 0.0], [0.0, -0.3, 0.0, 0.3], [2 * R, -0.2, 2 * R, 0.2]])
+    for heading in angles:
+        poses = np.array([[0.0, 0.0, heading], [2 * R, 0.0, -heading], [0.0, 2 * R, heading]])
+        for wall_radius in (0.0, 0.005):
+            d = scan(poses, walls, wall_radius=wall_radius)
+            assert not np.isnan(d).any()
+            assert (d >= 0.0).all()
+            # heading 0: robot 1 touches robot 0 dead ahead. From ps0's apex R (cos 17, -sin 17) its
+            # centre is at R (2 - cos 17, sin 17), 15.6 deg left of forward = 32.6 deg off the axis
+            # (inside the 35 deg half-angle): the gap is R (|(2 - cos 17, sin 17)| - 1) = 3.1 mm.
+            if heading == 0.0:
+                b = math.radians(17)
+                gap = R * (math.hypot(2 - math.cos(b), math.sin(b)) - 1)
+                assert d[0, 0] == pytest.approx(gap, abs=1e-12)
