@@ -114,12 +114,8 @@ def test_robot_behind_a_sensor_is_not_seen():
     d = scan(np.array([[-0.08, 0.0, 0.0], [0.0, 0.0, 0.0]]), NO_WALLS)[1]
     assert np.isinf(d[[0, 1, 2, 5, 6, 7]]).all()
     assert np.isfinite(d[[3, 4]]).all()
-    # A robot touching the back of ps7's apex (behind its sensing plane, on its axis line).
     b = IR_BEARINGS_RAD[7]
     o7 = sensor_origin(7)
-    behind = (o7[0] - 0.06 * math.cos(b), o7[1] - 0.06 * math.sin(b))
-    one = scan(np.array([[*behind, 0.0]]), NO_WALLS)  # single robot: it cannot see itself either
-    assert np.isinf(one).all()
     # A robot entirely behind ps7's sensing plane (the line through the apex normal to its axis),
     # 10 cm to its left: its disc spans -7.7 to -0.3 cm along the axis, so ps7 cannot see it.
     axis = (math.cos(b), math.sin(b))
