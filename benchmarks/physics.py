@@ -1,0 +1,37 @@
+"""Cost of one control period of the physics world: set_wheel_speeds + step, median over repeats.
+
+Run: .venv/bin/python benchmarks/physics.py
+Robots start lined up on the default circle (4 body radii apart) and drive a gentle left arc,
+like the leader and followers do, so no contacts happen.
+"""
+
+from __future__ import annotations
+
+import statistics
+import timeit
+
+import numpy as np
+
+from formation.physics.world import World
+
+
+def control_period_us(n_robots: int, number: int = 2000, repeat: int = 15) -> float:
+    """Median microseconds per control period for n_robots robots."""
+    world = World(n_robots)
+    speeds = np.tile([0.05, 0.06], (n_robots, 1))
+
+    def period() -> None:
+        world.set_wheel_speeds(speeds)
+        world.step()
+
+    times = timeit.repeat(period, number=number, repeat=repeat)
+    return statistics.median(times) / number * 1e6
+
+
+def main() -> None:
+    for n_robots in (1, 5, 17, 33):
+        print(f"N = {n_robots:2d}: {control_period_us(n_robots):6.1f} us per control period (median)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,162 @@
+"""Closed lines drawn on the floor, parameterised by arc length s in [0, length).
+
+A `Track` is travelled in the direction of increasing s. `project` returns the signed lateral offset of
+points from the line: positive = left of the direction of travel. `TRACKS` maps scenario names to
+constructors (CONVENTIONS §7).
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class Track(ABC):
+    """A closed line on the floor, travelled in the direction of increasing arc length."""
+
+    @property
+    @abstractmethod
+    def length(self) -> float:
+        """Total arc length in m."""
+
+    @abstractmethod
+    def point_at(self, s: np.ndarray | float) -> np.ndarray:
+        """Points at arc lengths s (wrapped modulo `length`): shape s.shape + (2,)."""
+
+    @abstractmethod
+    def tangent_at(self, s: np.ndarray | float) -> np.ndarray | float:
+        """Heading of the direction of travel at arc lengths s, in (-pi, pi]."""
+
+    @abstractmethod
+    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest line point of each of points (N, 2): (s (N,), signed lateral offset (N,), + = left)."""
+
+    def polyline(self, n: int = 256) -> np.ndarray:
+        """n points (n, 2) evenly spaced in arc length, for drawing (not closed: add the first point)."""
+        return self.point_at(np.arange(n) * (self.length / n))
+
+
+@dataclass(frozen=True)
+class Circle(Track):
+    """A circle travelled counter-clockwise, s = 0 at the point (centre_x + radius, centre_y)."""
+
+    radius: float = 0.5
+    """Radius in m."""
+    centre: tuple[float, float] = (0.0, 0.0)
+    """Centre (x, y) in m."""
+
+    def __post_init__(self) -> None:
+        if not self.radius > 0:
+            raise ValueError(f"radius must be > 0, got {self.radius}")
+
+    @property
+    def length(self) -> float:
+        return 2.0 * math.pi * self.radius
+
+    def point_at(self, s: np.ndarray | float) -> np.ndarray:
+        phi = np.asarray(s, dtype=np.float64) / self.radius
+        return np.stack(
+            [self.centre[0] + self.radius * np.cos(phi), self.centre[1] + self.radius * np.sin(phi)], axis=-1
+        )
+
+    def tangent_at(self, s: np.ndarray | float) -> np.ndarray | float:
+        heading = np.asarray(s, dtype=np.float64) / self.radius + np.pi / 2.0
+        wrapped = np.pi - np.mod(np.pi - heading, 2.0 * np.pi)
+        return float(wrapped) if wrapped.ndim == 0 else wrapped
+
+    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        points = np.asarray(points, dtype=np.float64)
+        dx = points[..., 0] - self.centre[0]
+        dy = points[..., 1] - self.centre[1]
+        s = np.mod(np.arctan2(dy, dx), 2.0 * np.pi) * self.radius
+        return s, self.radius - np.hypot(dx, dy)
+
+
+_ELLIPSE_TABLE_SIZE = 4096
+_ELLIPSE_COARSE = 64
+_ELLIPSE_NEWTON_STEPS = 6
+
+
+@dataclass(frozen=True)
+class Ellipse(Track):
+    """An axis-aligned ellipse travelled counter-clockwise, s = 0 at (centre_x + semi_x, centre_y).
+
+    Points are E(t) = centre + (semi_x cos t, semi_y sin t). Arc length s(t) comes from a table of the
+    trapezoid integral of |E'(t)| on 4096 samples (spectrally accurate for the total length); `project`
+    finds the nearest t by a coarse search over 64 samples refined with Newton steps on
+    d/dt |P - E(t)|^2 = 0.
+    """
+
+    semi_x: float = 0.6
+    """Semi-axis along x in m."""
+    semi_y: float = 0.4
+    """Semi-axis along y in m."""
+    centre: tuple[float, float] = (0.0, 0.0)
+    """Centre (x, y) in m."""
+    _t_table: np.ndarray = field(init=False, repr=False, compare=False)
+    _s_table: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not (self.semi_x > 0 and self.semi_y > 0):
+            raise ValueError(f"semi-axes must be > 0, got {self.semi_x}, {self.semi_y}")
+        t = np.linspace(0.0, 2.0 * np.pi, _ELLIPSE_TABLE_SIZE + 1)
+        speed = self._speed(t)
+        s = np.concatenate([[0.0], np.cumsum((speed[1:] + speed[:-1]) / 2.0 * np.diff(t))])
+        object.__setattr__(self, "_t_table", t)
+        object.__setattr__(self, "_s_table", s)
+
+    def _speed(self, t: np.ndarray) -> np.ndarray:
+        return np.hypot(self.semi_x * np.sin(t), self.semi_y * np.cos(t))
+
+    @property
+    def length(self) -> float:
+        return float(self._s_table[-1])
+
+    def _t_of_s(self, s: np.ndarray | float) -> np.ndarray:
+        return np.interp(np.mod(np.asarray(s, dtype=np.float64), self.length), self._s_table, self._t_table)
+
+    def _s_of_t(self, t: np.ndarray) -> np.ndarray:
+        return np.interp(np.mod(t, 2.0 * np.pi), self._t_table, self._s_table)
+
+    def _point(self, t: np.ndarray) -> np.ndarray:
+        return np.stack(
+            [self.centre[0] + self.semi_x * np.cos(t), self.centre[1] + self.semi_y * np.sin(t)], axis=-1
+        )
+
+    def point_at(self, s: np.ndarray | float) -> np.ndarray:
+        return self._point(self._t_of_s(s))
+
+    def tangent_at(self, s: np.ndarray | float) -> np.ndarray | float:
+        t = self._t_of_s(s)
+        heading = np.arctan2(self.semi_y * np.cos(t), -self.semi_x * np.sin(t))
+        return float(heading) if heading.ndim == 0 else heading
+
+    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        points = np.asarray(points, dtype=np.float64)
+        px = points[..., 0] - self.centre[0]
+        py = points[..., 1] - self.centre[1]
+        a, b = self.semi_x, self.semi_y
+        coarse = np.linspace(0.0, 2.0 * np.pi, _ELLIPSE_COARSE, endpoint=False)
+        d2 = (px[..., None] - a * np.cos(coarse)) ** 2 + (py[..., None] - b * np.sin(coarse)) ** 2
+        t = coarse[np.argmin(d2, axis=-1)]
+        max_step = np.pi / _ELLIPSE_COARSE
+        for _ in range(_ELLIPSE_NEWTON_STEPS):
+            cos_t, sin_t = np.cos(t), np.sin(t)
+            # g1, g2: first and second derivative of g(t) = |P - E(t)|^2 / 2; Newton where g is convex
+            g1 = px * a * sin_t - py * b * cos_t - (a * a - b * b) * sin_t * cos_t
+            g2 = px * a * cos_t + py * b * sin_t - (a * a - b * b) * (cos_t * cos_t - sin_t * sin_t)
+            convex = g2 > 0
+            step = np.where(convex, g1 / np.where(convex, g2, 1.0), 0.0)
+            t = t - np.clip(step, -max_step, max_step)
+        ex, ey = a * np.cos(t), b * np.sin(t)
+        # left normal of the CCW tangent (-a sin t, b cos t) is (-b cos t, -a sin t)
+        nx, ny = -b * np.cos(t), -a * np.sin(t)
+        lateral = ((px - ex) * nx + (py - ey) * ny) / np.hypot(nx, ny)
+        return self._s_of_t(t), lateral
+
+
+TRACKS: dict[str, type[Track]] = {"circle": Circle, "ellipse": Ellipse}
+"""Scenario name -> track class; call it with the track's keyword arguments."""

@@ -1,0 +1,446 @@
+"""The Pymunk world: a square arena and N e-pucks driven by (left, right) wheel speeds.
+
+Model (docs/physics.md has the details and the measured numbers):
+
+* SI units, Pymunk 7 space without gravity (top view), ``collision_slop`` 1e-4 m.
+* Arena: 4 static segments whose inner faces form a square of side ``arena_side_m`` centred on the
+  origin; `World.walls` gives these faces as a (4, 4) array x0, y0, x1, y1 for the IR scanner.
+* e-puck: a dynamic disc (SPEC §2 radius and mass) tied to a kinematic control body by a PivotJoint and
+  a GearJoint with ``max_bias = 0`` (pure velocity constraints) whose ``max_force`` is the tyre
+  traction (pymunk's ``examples/tank.py`` pattern, also ARGoS' Chipmunk e-puck).
+* Drive: once per control period the clipped wheel speeds give (v, omega); the control body moves at
+  the exact chord speed v * sinc(omega T / 2) along the mid-period heading with angular velocity omega,
+  so a free robot lands exactly on the unicycle arc after T. Chipmunk integrates positions *before* it
+  solves constraints, so through the joints alone a new command would only act from the second
+  substep; a robot that touches nothing therefore also gets the command velocity directly (its
+  traction reaches full speed within 13 ms anyway). A robot in contact keeps its velocity and is driven
+  by the traction-limited joints only, so pushes are bounded by the traction force.
+* Velocities of all bodies are written with one ``pymunk.batch.set_space_bodies`` call per period and
+  poses read with one ``get_space_bodies`` call (setting attributes from Python costs more than the
+  physics).
+* Contacts: ``space.on_collision`` begin/separate callbacks keep the set of touching pairs; `step`
+  reports every robot-robot pair and robot-wall contact that existed at any time during the period.
+* `reset` rebuilds the Space from scratch, so a run depends only on the poses and the commands.
+  Shapes of robot i use ``ShapeFilter(group=i + 1)`` so Pymunk queries can skip the robot's own body.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+import pymunk.batch as batch
+
+from formation.physics import epuck
+from formation.physics.kinematics import wrap_angle
+from formation.physics.track import Circle, Track
+
+ROBOT_COLLISION_TYPE = 1
+"""Pymunk collision_type of the e-puck shapes."""
+WALL_COLLISION_TYPE = 2
+"""Pymunk collision_type of the arena walls."""
+ROBOT_CATEGORY = 0b01
+"""ShapeFilter category bit of the e-puck shapes."""
+WALL_CATEGORY = 0b10
+"""ShapeFilter category bit of the arena walls."""
+
+_READ_FIELDS = (
+    batch.BodyFields.ANGLE | batch.BodyFields.POSITION | batch.BodyFields.VELOCITY | batch.BodyFields.ANGULAR_VELOCITY
+)
+_WRITE_FIELDS = batch.BodyFields.VELOCITY | batch.BodyFields.ANGULAR_VELOCITY
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Physical and numerical parameters of the world (SI units)."""
+
+    control_period_s: float = 0.05
+    """Control period T: wheel speeds are held constant for this long (V-REP's default 50 ms)."""
+    substeps: int = 4
+    """Physics substeps per control period (12.5 ms each by default)."""
+    solver_iterations: int = 5
+    """Pymunk solver iterations per substep."""
+    arena_side_m: float = 1.6
+    """Inner side of the square arena, centred on the origin."""
+    wall_thickness_m: float = 0.02
+    """Thickness of the wall segments (outside the inner faces)."""
+    collision_slop_m: float = 1e-4
+    """Allowed overlap of shapes; Pymunk's default 0.1 would be 3 robot radii."""
+    body_radius_m: float = epuck.BODY_RADIUS_M
+    """Radius of the e-puck disc."""
+    mass_kg: float = epuck.MASS_KG
+    """Mass of an e-puck."""
+    axle_m: float = epuck.AXLE_M
+    """Distance between the wheels."""
+    max_wheel_speed_m_s: float = epuck.MAX_WHEEL_SPEED_M_S
+    """Wheel speed commands are clipped to +- this."""
+    traction_force_n: float = epuck.TRACTION_FORCE_N
+    """max_force of the PivotJoint: the largest force the floor exerts on a robot."""
+    traction_torque_n_m: float = epuck.TRACTION_TORQUE_N_M
+    """max_force of the GearJoint: the largest torque the floor exerts on a robot."""
+    shell_friction: float = epuck.SHELL_FRICTION
+    """Friction coefficient of shells and walls."""
+    shell_elasticity: float = epuck.SHELL_ELASTICITY
+    """Elasticity of shells and walls."""
+
+    def __post_init__(self) -> None:
+        if not (self.control_period_s > 0 and self.substeps >= 1 and self.solver_iterations >= 1):
+            raise ValueError("control_period_s must be > 0, substeps and solver_iterations >= 1")
+        if not (self.arena_side_m > 2 * self.body_radius_m and self.collision_slop_m >= 0):
+            raise ValueError("arena must be wider than a robot and collision_slop_m >= 0")
+
+    @property
+    def substep_s(self) -> float:
+        """Length of one physics substep."""
+        return self.control_period_s / self.substeps
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Contacts that existed at any time during one control period."""
+
+    pairs: tuple[tuple[int, int], ...]
+    """Robot-robot pairs (i, j), i < j, sorted."""
+    wall: np.ndarray
+    """(N,) bool, read-only: robot i touched a wall."""
+
+    @property
+    def robot(self) -> np.ndarray:
+        """(N,) bool: robot i touched another robot."""
+        touched = np.zeros(self.wall.shape[0], dtype=bool)
+        for i, j in self.pairs:
+            touched[i] = touched[j] = True
+        return touched
+
+    @property
+    def any(self) -> bool:
+        """True if there was any contact."""
+        return bool(self.pairs) or bool(self.wall.any())
+
+
+class _ContactRecorder:
+    """Pymunk begin/separate callbacks of one Space: touching pairs now and during the current period."""
+
+    def __init__(self, shape_index: dict[pymunk.Shape, int], n_robots: int) -> None:
+        self.shape_index = shape_index
+        self.touching_pairs: set[tuple[int, int]] = set()
+        self.touching_walls: dict[int, int] = {}
+        self.period_pairs: set[tuple[int, int]] = set()
+        self.period_walls: set[int] = set()
+        self.touch_count = np.zeros(n_robots, dtype=np.int64)
+        self.n_touching = 0
+
+    def _robots(self, arbiter: pymunk.Arbiter) -> tuple[int | None, int | None]:
+        shape_a, shape_b = arbiter.shapes
+        return self.shape_index.get(shape_a), self.shape_index.get(shape_b)
+
+    def _touch(self, i: int, delta: int) -> None:
+        self.touch_count[i] += delta
+        self.n_touching += delta
+
+    def begin_robot(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        i, j = self._robots(arbiter)
+        pair = (min(i, j), max(i, j))
+        self.touching_pairs.add(pair)
+        self.period_pairs.add(pair)
+        self._touch(i, 1)
+        self._touch(j, 1)
+
+    def separate_robot(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        i, j = self._robots(arbiter)
+        pair = (min(i, j), max(i, j))
+        if pair in self.touching_pairs:
+            self.touching_pairs.discard(pair)
+            self._touch(i, -1)
+            self._touch(j, -1)
+
+    def begin_wall(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        i, j = self._robots(arbiter)
+        robot = i if i is not None else j
+        self.touching_walls[robot] = self.touching_walls.get(robot, 0) + 1
+        self.period_walls.add(robot)
+        self._touch(robot, 1)
+
+    def separate_wall(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        i, j = self._robots(arbiter)
+        robot = i if i is not None else j
+        count = self.touching_walls.get(robot, 0)
+        if count > 0:
+            if count == 1:
+                del self.touching_walls[robot]
+            else:
+                self.touching_walls[robot] = count - 1
+            self._touch(robot, -1)
+
+    def start_period(self) -> None:
+        """Forget finished contacts; contacts still touching belong to the new period too."""
+        self.period_pairs = set(self.touching_pairs) if self.touching_pairs else set()
+        self.period_walls = set(self.touching_walls) if self.touching_walls else set()
+
+
+def line_up(track: Track, n: int, spacing: float, s0: float = 0.0) -> np.ndarray:
+    """Poses (n, 3) on the track: robot 0 (the leader) at arc length s0, robot i at s0 - i * spacing.
+
+    Headings are the track's direction of travel; spacing is measured along the track (m).
+    """
+    s = s0 - spacing * np.arange(n)
+    points = track.point_at(s)
+    return np.column_stack([points, np.atleast_1d(track.tangent_at(s))])
+
+
+class World:
+    """Square arena with N e-pucks; robot 0 is the leader, robot i >= 1 is follower_i.
+
+    `set_wheel_speeds` stores clipped commands, `step` advances one control period and returns the
+    period's `Contacts`, `poses` reads (N, 3) poses. `reset` rebuilds the Space from scratch.
+    """
+
+    def __init__(self, n_robots: int, config: WorldConfig | None = None, poses: np.ndarray | None = None) -> None:
+        self.config = config if config is not None else WorldConfig()
+        if poses is None:
+            poses = line_up(Circle(), n_robots, spacing=4.0 * self.config.body_radius_m)
+        self.reset(poses)
+        if self.n_robots != n_robots:
+            raise ValueError(f"poses has {self.n_robots} rows, expected n_robots = {n_robots}")
+
+    # ------------------------------------------------------------------ build
+    def reset(self, poses: np.ndarray) -> None:
+        """Rebuild the Space from scratch with robots at poses (N, 3), at rest, wheel speeds zero."""
+        poses = np.asarray(poses, dtype=np.float64)
+        if poses.ndim != 2 or poses.shape[1] != 3:
+            raise ValueError(f"poses must have shape (N, 3), got {poses.shape}")
+        cfg = self.config
+        n = poses.shape[0]
+        space = pymunk.Space()
+        space.iterations = cfg.solver_iterations
+        space.collision_slop = cfg.collision_slop_m
+        self._add_walls(space)
+        self._bodies: list[pymunk.Body] = []
+        self._controls: list[pymunk.Body] = []
+        shape_index: dict[pymunk.Shape, int] = {}
+        moment = pymunk.moment_for_circle(cfg.mass_kg, 0.0, cfg.body_radius_m)
+        for i, (x, y, heading) in enumerate(poses):
+            body = pymunk.Body(cfg.mass_kg, moment)
+            body.position = (float(x), float(y))
+            body.angle = float(heading)
+            shape = pymunk.Circle(body, cfg.body_radius_m)
+            shape.friction = cfg.shell_friction
+            shape.elasticity = cfg.shell_elasticity
+            shape.collision_type = ROBOT_COLLISION_TYPE
+            shape.filter = pymunk.ShapeFilter(group=i + 1, categories=ROBOT_CATEGORY)
+            control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            control.position = body.position
+            control.angle = body.angle
+            pivot = pymunk.PivotJoint(control, body, (0.0, 0.0), (0.0, 0.0))
+            pivot.max_bias = 0.0
+            pivot.max_force = cfg.traction_force_n
+            gear = pymunk.GearJoint(control, body, 0.0, 1.0)
+            gear.max_bias = 0.0
+            gear.max_force = cfg.traction_torque_n_m
+            space.add(body, shape, control, pivot, gear)
+            self._bodies.append(body)
+            self._controls.append(control)
+            shape_index[shape] = i
+        recorder = _ContactRecorder(shape_index, n)
+        space.on_collision(
+            ROBOT_COLLISION_TYPE, ROBOT_COLLISION_TYPE, begin=recorder.begin_robot, separate=recorder.separate_robot
+        )
+        space.on_collision(
+            ROBOT_COLLISION_TYPE, WALL_COLLISION_TYPE, begin=recorder.begin_wall, separate=recorder.separate_wall
+        )
+        self._space = space
+        self._recorder = recorder
+        self._n = n
+        self._steps = 0
+        self._map_rows()
+        self._wheels = np.zeros((n, 2))
+        self._half_turn = np.zeros(n)
+        self._chord = np.zeros(n)
+        self._mid = np.zeros(n)
+        self._zero = np.zeros(n, dtype=bool)
+        self._no_wall = np.zeros(n, dtype=bool)
+        self._no_wall.flags.writeable = False
+        self._no_contacts = Contacts(pairs=(), wall=self._no_wall)
+        self._read()
+
+    def _add_walls(self, space: pymunk.Space) -> None:
+        cfg = self.config
+        half = cfg.arena_side_m / 2.0
+        t = cfg.wall_thickness_m
+        c = half + t / 2.0  # segment centre line, so the inner face is at +-half
+        e = half + t  # extend past the corners
+        faces = [((-half, -half), (half, -half)), ((half, -half), (half, half)),
+                 ((half, half), (-half, half)), ((-half, half), (-half, -half))]  # fmt: skip
+        centres = [((-e, -c), (e, -c)), ((c, -e), (c, e)), ((e, c), (-e, c)), ((-c, e), (-c, -e))]
+        for a, b in centres:
+            wall = pymunk.Segment(space.static_body, a, b, t / 2.0)
+            wall.friction = cfg.shell_friction
+            wall.elasticity = cfg.shell_elasticity
+            wall.collision_type = WALL_COLLISION_TYPE
+            wall.filter = pymunk.ShapeFilter(categories=WALL_CATEGORY)
+            space.add(wall)
+        self._walls = np.array([[*a, *b] for a, b in faces], dtype=np.float64)
+        self._walls.flags.writeable = False
+
+    def _map_rows(self) -> None:
+        """Find the rows of robot and control bodies in Pymunk's batch iteration order."""
+        ids = batch.Buffer()
+        batch.get_space_bodies(self._space, batch.BodyFields.BODY_ID, ids)
+        order = {body_id: row for row, body_id in enumerate(memoryview(ids.int_buf()).cast("P"))}
+        self._n_rows = len(order)
+        robot_rows = [order[b.id] for b in self._bodies]
+        control_rows = [order[c.id] for c in self._controls]
+        # interleaved robot/control rows (Pymunk's add order) allow writing both with one assignment
+        self._interleaved = robot_rows == list(range(0, 2 * self._n, 2)) and control_rows == list(
+            range(1, 2 * self._n, 2)
+        )
+        self._robot_rows = _as_index(robot_rows)
+        self._control_rows = _as_index(control_rows)
+        layout = batch.get_body_layout(_READ_FIELDS)
+        self._read_stride = layout.float_stride
+        self._angle_col = layout[batch.BodyFields.ANGLE][0]
+        self._pos_col = layout[batch.BodyFields.POSITION][0]
+        self._vel_col = layout[batch.BodyFields.VELOCITY][0]
+        self._flat_angle = _flat_index(self._robot_rows, self._read_stride, self._angle_col)
+        write_layout = batch.get_body_layout(_WRITE_FIELDS)
+        assert write_layout.float_stride == 3 and write_layout[batch.BodyFields.VELOCITY][0] == 0
+        self._write = np.zeros((self._n_rows, 3))
+        self._write_buffer = batch.Buffer()
+        self._write_buffer.set_float_buf(self._write.reshape(-1))
+        self._read_buffer = batch.Buffer()
+        self._target = np.zeros((self._n, 3))
+
+    def _read(self) -> None:
+        self._read_buffer.clear()
+        batch.get_space_bodies(self._space, _READ_FIELDS, self._read_buffer)
+        self._flat_state = np.frombuffer(self._read_buffer.float_buf(), dtype=np.float64)
+
+    @property
+    def _state(self) -> np.ndarray:
+        """Last read body records as (rows, stride): angle, x, y, vx, vy, omega in layout order."""
+        return self._flat_state.reshape(self._n_rows, self._read_stride)
+
+    # ------------------------------------------------------------------ control
+    def set_wheel_speeds(self, speeds: np.ndarray) -> None:
+        """Command (N, 2) wheel speeds (left, right) in m/s, clipped to +- max; held from the next step on."""
+        limit = self.config.max_wheel_speed_m_s
+        wheels = self._wheels
+        np.minimum(speeds, limit, out=wheels)
+        np.maximum(wheels, -limit, out=wheels)
+        left = wheels[:, 0]
+        right = wheels[:, 1]
+        period = self.config.control_period_s
+        # half the period's turn, omega T / 2, and the chord speed v sin(omega T / 2) / (omega T / 2)
+        half_turn = self._half_turn
+        np.subtract(right, left, out=half_turn)
+        half_turn *= period / (2.0 * self.config.axle_m)
+        np.multiply(half_turn, 2.0 / period, out=self._target[:, 2])
+        chord = self._chord
+        chord.fill(1.0)  # sinc(0) = 1
+        np.divide(np.sin(half_turn), half_turn, out=chord, where=np.not_equal(half_turn, 0.0, out=self._zero))
+        np.add(left, right, out=self._mid)
+        self._mid *= 0.5
+        chord *= self._mid
+
+    def step(self) -> Contacts:
+        """Advance one control period with the commanded wheel speeds; return its contacts."""
+        cfg = self.config
+        target = self._target
+        mid = self._mid
+        np.add(self._flat_state[self._flat_angle], self._half_turn, out=mid)
+        np.multiply(self._chord, np.cos(mid), out=target[:, 0])
+        np.multiply(self._chord, np.sin(mid), out=target[:, 1])
+        write = self._write
+        recorder = self._recorder
+        if recorder.n_touching == 0 and self._interleaved:
+            write[: 2 * self._n].reshape(self._n, 2, 3)[...] = target[:, None, :]
+        elif recorder.n_touching == 0:
+            write[self._control_rows] = target
+            write[self._robot_rows] = target
+        else:
+            write[self._control_rows] = target
+            current = self._state[self._robot_rows, self._vel_col : self._vel_col + 3]
+            write[self._robot_rows] = np.where(recorder.touch_count[:, None] > 0, current, target)
+        batch.set_space_bodies(self._space, _WRITE_FIELDS, self._write_buffer)
+        recorder.start_period()
+        dt = cfg.substep_s
+        space = self._space
+        for _ in range(cfg.substeps):
+            space.step(dt)
+        self._steps += 1
+        self._read()
+        if not recorder.period_pairs and not recorder.period_walls:
+            return self._no_contacts
+        wall = np.zeros(self._n, dtype=bool)
+        wall[list(recorder.period_walls)] = True
+        wall.flags.writeable = False
+        return Contacts(pairs=tuple(sorted(recorder.period_pairs)), wall=wall)
+
+    def place(self, i: int, pose: np.ndarray) -> None:
+        """Teleport robot i to pose (x, y, heading) at rest (its wheel command is kept)."""
+        x, y, heading = (float(value) for value in pose)
+        for body in (self._bodies[i], self._controls[i]):
+            body.position = (x, y)
+            body.angle = heading
+            body.velocity = (0.0, 0.0)
+            body.angular_velocity = 0.0
+        self._space.reindex_shapes_for_body(self._bodies[i])
+        self._read()
+
+    # ------------------------------------------------------------------ state
+    def poses(self) -> np.ndarray:
+        """New (N, 3) array of poses (x, y, heading), headings wrapped to (-pi, pi]."""
+        rows = self._state[self._robot_rows]
+        out = np.empty((self._n, 3))
+        out[:, 0:2] = rows[:, self._pos_col : self._pos_col + 2]
+        out[:, 2] = wrap_angle(rows[:, self._angle_col])
+        return out
+
+    def velocities(self) -> np.ndarray:
+        """New (N, 3) array of body velocities (vx, vy, omega) in the world frame."""
+        return self._state[self._robot_rows, self._vel_col : self._vel_col + 3].copy()
+
+    @property
+    def n_robots(self) -> int:
+        """Number of robots."""
+        return self._n
+
+    @property
+    def wheel_speeds(self) -> np.ndarray:
+        """Copy of the clipped (N, 2) wheel speed command."""
+        return self._wheels.copy()
+
+    @property
+    def time_s(self) -> float:
+        """Simulated time since the last reset."""
+        return self._steps * self.config.control_period_s
+
+    @property
+    def walls(self) -> np.ndarray:
+        """Inner faces of the arena walls, (4, 4) read-only array of x0, y0, x1, y1."""
+        return self._walls
+
+    @property
+    def space(self) -> pymunk.Space:
+        """The Pymunk space, for queries (e.g. sensor equivalence tests); do not add or remove bodies."""
+        return self._space
+
+
+def _as_index(rows: list[int]) -> slice | np.ndarray:
+    """Rows as a slice when they are evenly spaced (numpy views, no copies), else an index array."""
+    if len(rows) >= 2:
+        stride = rows[1] - rows[0]
+        if stride > 0 and rows == list(range(rows[0], rows[0] + stride * len(rows), stride)):
+            return slice(rows[0], rows[-1] + 1, stride)
+    elif len(rows) == 1:
+        return slice(rows[0], rows[0] + 1)
+    return np.asarray(rows, dtype=np.intp)
+
+
+def _flat_index(rows: slice | np.ndarray, stride: int, column: int) -> slice | np.ndarray:
+    """Index into the flat record array of one column of the given rows."""
+    if isinstance(rows, slice):
+        step = rows.step or 1
+        return slice(rows.start * stride + column, rows.stop * stride, step * stride)
+    return rows * stride + column

@@ -1,0 +1,71 @@
+"""The e-puck's 3 ground (floor) sensors reading a dark line drawn along a `Track` (pure numpy).
+
+Geometry (our assumption; the GCtronic ground-sensor module puts its 3 down-looking IR sensors side by
+side under the front edge of the body, about 1 cm apart): in the robot frame (x forward, y left) the
+sensors sit at ``x = FLOOR_SENSOR_FORWARD_M`` = 0.03 m and ``y = +0.01, 0, -0.01`` m, ordered
+(left, centre, right).
+
+Reading model: each sensor sees a small spot of the floor whose intensity profile is a logistic
+distribution of scale ``spot_scale`` (default 0.002 m, i.e. a standard deviation of 3.6 mm). The
+reading is the fraction of the spot covered by the dark line of width ``line_width`` (default 0.02 m),
+which for a lateral distance d between the sensor and the line's centre is exactly
+
+    reading(d) = L((w/2 - d) / s) - L((-w/2 - d) / s),   L(x) = 1 / (1 + exp(-x))
+               = (tanh((w/2 - d) / 2s) + tanh((w/2 + d) / 2s)) / 2.
+
+1 = on the line (dark), 0 = bare floor: the inverse of the raw e-puck value (high on white). The
+profile is smooth and symmetric in d, so a controller gets a continuous signal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from formation.physics.track import Track
+
+FLOOR_SENSOR_FORWARD_M = 0.03
+"""Forward offset of the 3 sensors from the body centre, in m."""
+FLOOR_SENSOR_LATERAL_M = (0.01, 0.0, -0.01)
+"""Lateral offsets (left, centre, right) of the sensors, + = left, in m."""
+DEFAULT_LINE_WIDTH_M = 0.02
+"""Default width of the dark line, in m."""
+DEFAULT_SPOT_SCALE_M = 0.002
+"""Default logistic scale of a sensor's floor spot, in m."""
+
+
+def floor_sensor_points(
+    poses: np.ndarray,
+    forward: float = FLOOR_SENSOR_FORWARD_M,
+    lateral: tuple[float, float, float] = FLOOR_SENSOR_LATERAL_M,
+) -> np.ndarray:
+    """World positions (N, 3, 2) of the 3 floor sensors of robots at poses (N, 3)."""
+    poses = np.asarray(poses, dtype=np.float64)
+    cos_h = np.cos(poses[:, 2])[:, None]
+    sin_h = np.sin(poses[:, 2])[:, None]
+    lat = np.asarray(lateral, dtype=np.float64)[None, :]
+    x = poses[:, 0:1] + forward * cos_h - lat * sin_h
+    y = poses[:, 1:2] + forward * sin_h + lat * cos_h
+    return np.stack([x, y], axis=-1)
+
+
+def line_profile(
+    distance: np.ndarray, line_width: float = DEFAULT_LINE_WIDTH_M, spot_scale: float = DEFAULT_SPOT_SCALE_M
+) -> np.ndarray:
+    """Fraction in [0, 1] of a sensor spot covered by a line at lateral distance ``distance`` (any sign)."""
+    half = line_width / 2.0
+    two_s = 2.0 * spot_scale
+    return 0.5 * (np.tanh((half - distance) / two_s) + np.tanh((half + distance) / two_s))
+
+
+def floor_readings(
+    track: Track,
+    poses: np.ndarray,
+    line_width: float = DEFAULT_LINE_WIDTH_M,
+    spot_scale: float = DEFAULT_SPOT_SCALE_M,
+    forward: float = FLOOR_SENSOR_FORWARD_M,
+    lateral: tuple[float, float, float] = FLOOR_SENSOR_LATERAL_M,
+) -> np.ndarray:
+    """Readings (N, 3) in [0, 1] (left, centre, right; 1 = on the line) of robots at poses (N, 3)."""
+    points = floor_sensor_points(poses, forward, lateral)
+    _, offset = track.project(points.reshape(-1, 2))
+    return line_profile(offset, line_width, spot_scale).reshape(points.shape[0], 3)
