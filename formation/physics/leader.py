@@ -1,0 +1,113 @@
+"""The leader: a "statistical line follower" (SPEC §4) that steers from its 3 floor sensors only.
+
+Steering: the line's lateral position in the robot frame is estimated from the 3 readings
+g = (left, centre, right) at lateral offsets (+d, 0, -d) as their centroid
+
+    y_line = d (g_left - g_right) / (g_left + g_centre + g_right),
+
+and the leader turns toward the look-ahead point (L, y_line) with the pure-pursuit curvature
+kappa = 2 y_line / (L^2 + y_line^2), omega = v kappa. On a straight line this gives the lateral error
+dynamics z'' + (2 v / L) z' + (2 v^2 / L^2) z = 0: damping ratio 1/sqrt(2) at any speed. When no
+sensor sees the line (sum of readings below ``lost_threshold``) the leader turns toward the side where it
+saw the line last.
+
+Speed: an Ornstein-Uhlenbeck process sampled exactly at the control period (mean reversion time
+``speed_time_constant_s``, stationary standard deviation ``speed_std_m_s``) around the middle of
+[``min_speed_m_s``, ``max_speed_m_s``] and clipped to that interval. If the turn would need a wheel
+faster than the e-puck limit, both wheels are scaled down together so the curvature is kept.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from formation.physics.epuck import AXLE_M, MAX_WHEEL_SPEED_M_S
+from formation.sensors.floor import FLOOR_SENSOR_FORWARD_M, FLOOR_SENSOR_LATERAL_M
+
+
+@dataclass(frozen=True)
+class LeaderConfig:
+    """Parameters of the statistical line follower (SI units)."""
+
+    min_speed_m_s: float = 0.03
+    """Lower bound of the random forward speed."""
+    max_speed_m_s: float = 0.08
+    """Upper bound of the random forward speed."""
+    speed_time_constant_s: float = 2.0
+    """Mean reversion time of the speed's Ornstein-Uhlenbeck process."""
+    speed_std_m_s: float = 0.015
+    """Stationary standard deviation of the speed process before clipping."""
+    control_period_s: float = 0.05
+    """Time between two `Leader.command` calls (the world's control period)."""
+    lookahead_m: float = FLOOR_SENSOR_FORWARD_M
+    """Pure-pursuit look-ahead: the forward offset of the floor sensors."""
+    sensor_spacing_m: float = FLOOR_SENSOR_LATERAL_M[0]
+    """Lateral offset of the left (and, mirrored, the right) floor sensor."""
+    lost_threshold: float = 0.05
+    """The line counts as lost when the 3 readings sum to less than this."""
+    lost_turn_rate_rad_s: float = 1.5
+    """Turn rate toward the side the line was last seen on while it is lost."""
+    axle_m: float = AXLE_M
+    """Distance between the wheels."""
+    max_wheel_speed_m_s: float = MAX_WHEEL_SPEED_M_S
+    """Wheel speed limit; turns are scaled down to respect it."""
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.min_speed_m_s <= self.max_speed_m_s <= self.max_wheel_speed_m_s:
+            raise ValueError("need 0 <= min_speed_m_s <= max_speed_m_s <= max_wheel_speed_m_s")
+        if not (self.speed_time_constant_s > 0 and self.speed_std_m_s >= 0 and self.control_period_s > 0):
+            raise ValueError("speed_time_constant_s and control_period_s must be > 0, speed_std_m_s >= 0")
+
+    @property
+    def mean_speed_m_s(self) -> float:
+        """Mean of the speed process: the middle of the bounds."""
+        return 0.5 * (self.min_speed_m_s + self.max_speed_m_s)
+
+
+def line_position(readings: np.ndarray, sensor_spacing: float) -> float:
+    """Centroid estimate of the line's lateral position (+ = left) from (left, centre, right) readings."""
+    left, centre, right = (float(value) for value in readings)
+    total = left + centre + right
+    return sensor_spacing * (left - right) / total if total > 0 else 0.0
+
+
+class Leader:
+    """Line follower with a random speed; call `reset` once, then `command` once per control period."""
+
+    def __init__(self, config: LeaderConfig | None = None) -> None:
+        self.config = config if config is not None else LeaderConfig()
+        cfg = self.config
+        self._decay = math.exp(-cfg.control_period_s / cfg.speed_time_constant_s)
+        self._kick = cfg.speed_std_m_s * math.sqrt(1.0 - self._decay**2)
+        self.speed_m_s = cfg.mean_speed_m_s
+        self._last_side = 1.0
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Draw the initial speed uniformly within the bounds; forget the last seen side."""
+        cfg = self.config
+        self.speed_m_s = float(rng.uniform(cfg.min_speed_m_s, cfg.max_speed_m_s))
+        self._last_side = 1.0
+
+    def command(self, readings: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
+        """Wheel speeds (v_left, v_right) in m/s for the next period from the 3 floor readings."""
+        cfg = self.config
+        mean = cfg.mean_speed_m_s
+        speed = mean + (self.speed_m_s - mean) * self._decay + self._kick * float(rng.standard_normal())
+        self.speed_m_s = speed = min(max(speed, cfg.min_speed_m_s), cfg.max_speed_m_s)
+        if float(np.sum(readings)) < cfg.lost_threshold:
+            omega = self._last_side * cfg.lost_turn_rate_rad_s
+        else:
+            y_line = line_position(readings, cfg.sensor_spacing_m)
+            if y_line != 0.0:
+                self._last_side = math.copysign(1.0, y_line)
+            omega = speed * 2.0 * y_line / (cfg.lookahead_m**2 + y_line**2)
+        half = omega * cfg.axle_m / 2.0
+        v_left, v_right = speed - half, speed + half
+        peak = max(abs(v_left), abs(v_right))
+        if peak > cfg.max_wheel_speed_m_s:
+            scale = cfg.max_wheel_speed_m_s / peak
+            v_left, v_right = v_left * scale, v_right * scale
+        return v_left, v_right
