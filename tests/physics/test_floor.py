@@ -37,7 +37,10 @@ def test_readings_on_and_beside_the_circle():
     circle = Circle()
     # on the line at s = 0 (point (0.5, 0)), heading along the line (+y)
     on = floor_readings(circle, np.array([[0.5, 0.0, math.pi / 2]]))[0]
-    assert on[1] > 0.98 and on[0] == pytest.approx(on[2], abs=0.02) and on[0] < 0.5
+    # by hand: sensors at (0.5 -+ 0.01, 0.03); their distance from the line is |0.5 - radius of the point|
+    expected = line_profile(np.array([0.5 - math.hypot(x, 0.03) for x in (0.49, 0.5, 0.51)]))
+    assert np.allclose(on, expected)
+    assert on[1] > on[0] > on[2]  # the line curves left: the left sensor sees more of it
     # robot 6 mm right of the line (outside the CCW circle): the line is to its left
     shifted = floor_readings(circle, np.array([[0.506, 0.0, math.pi / 2]]))[0]
     assert shifted[0] > on[0] and shifted[2] < on[2]
