@@ -255,7 +255,9 @@ class World:
         self._steps = 0
         self._map_rows()
         self._wheels = np.zeros((n, 2))
-        self._half_turn = np.zeros(n)
+        self._twist = np.zeros((n, 2))
+        half = cfg.control_period_s / (2.0 * cfg.axle_m)
+        self._mix = np.array([[0.5, -half], [0.5, half]])
         self._chord = np.zeros(n)
         self._mid = np.zeros(n)
         self._zero = np.zeros(n, dtype=bool)
@@ -328,27 +330,22 @@ class World:
         wheels = self._wheels
         np.minimum(speeds, limit, out=wheels)
         np.maximum(wheels, -limit, out=wheels)
-        left = wheels[:, 0]
-        right = wheels[:, 1]
-        period = self.config.control_period_s
-        # half the period's turn, omega T / 2, and the chord speed v sin(omega T / 2) / (omega T / 2)
-        half_turn = self._half_turn
-        np.subtract(right, left, out=half_turn)
-        half_turn *= period / (2.0 * self.config.axle_m)
-        np.multiply(half_turn, 2.0 / period, out=self._target[:, 2])
+        # columns: v = (l + r) / 2 and half the period's turn omega T / 2 = (r - l) T / (2 axle)
+        twist = np.matmul(wheels, self._mix, out=self._twist)
+        half_turn = twist[:, 1]
+        np.multiply(half_turn, 2.0 / self.config.control_period_s, out=self._target[:, 2])
+        # chord speed v sin(omega T / 2) / (omega T / 2), with sinc(0) = 1
         chord = self._chord
-        chord.fill(1.0)  # sinc(0) = 1
+        chord.fill(1.0)
         np.divide(np.sin(half_turn), half_turn, out=chord, where=np.not_equal(half_turn, 0.0, out=self._zero))
-        np.add(left, right, out=self._mid)
-        self._mid *= 0.5
-        chord *= self._mid
+        chord *= twist[:, 0]
 
     def step(self) -> Contacts:
         """Advance one control period with the commanded wheel speeds; return its contacts."""
         cfg = self.config
         target = self._target
         mid = self._mid
-        np.add(self._flat_state[self._flat_angle], self._half_turn, out=mid)
+        np.add(self._flat_state[self._flat_angle], self._twist[:, 1], out=mid)
         np.multiply(self._chord, np.cos(mid), out=target[:, 0])
         np.multiply(self._chord, np.sin(mid), out=target[:, 1])
         write = self._write

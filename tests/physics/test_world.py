@@ -180,3 +180,17 @@ def test_world_rejects_bad_shapes():
         World(3, poses=np.zeros((2, 3)))
     with pytest.raises(ValueError):
         WorldConfig(substeps=0)
+
+
+def test_general_row_layout_matches_the_interleaved_fast_path():
+    """The one-assignment write assumes Pymunk's interleaved body order; the general path gives the same."""
+    rng = np.random.default_rng(9)
+    commands = rng.uniform(-0.13, 0.13, (200, 3, 2))
+    fast, general = World(3), World(3)
+    assert fast._interleaved
+    general._interleaved = False
+    for wheels in commands:
+        for world in (fast, general):
+            world.set_wheel_speeds(wheels)
+            world.step()
+    assert np.array_equal(fast.poses(), general.poses())
