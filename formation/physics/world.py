@@ -175,8 +175,10 @@ class _ContactRecorder:
 
     def start_period(self) -> None:
         """Forget finished contacts; contacts still touching belong to the new period too."""
-        self.period_pairs = set(self.touching_pairs) if self.touching_pairs else set()
-        self.period_walls = set(self.touching_walls) if self.touching_walls else set()
+        if self.period_pairs or self.touching_pairs:
+            self.period_pairs = set(self.touching_pairs)
+        if self.period_walls or self.touching_walls:
+            self.period_walls = set(self.touching_walls)
 
 
 def line_up(track: Track, n: int, spacing: float, s0: float = 0.0) -> np.ndarray:
@@ -255,6 +257,8 @@ class World:
         self._steps = 0
         self._map_rows()
         self._wheels = np.zeros((n, 2))
+        self._substep_s = cfg.substep_s
+        self._substep_range = range(cfg.substeps)
         self._twist = np.zeros((n, 2))
         half = cfg.control_period_s / (2.0 * cfg.axle_m)
         self._mix = np.array([[0.5, -half], [0.5, half]])
@@ -342,7 +346,6 @@ class World:
 
     def step(self) -> Contacts:
         """Advance one control period with the commanded wheel speeds; return its contacts."""
-        cfg = self.config
         target = self._target
         mid = self._mid
         np.add(self._flat_state[self._flat_angle], self._twist[:, 1], out=mid)
@@ -361,9 +364,9 @@ class World:
             write[self._robot_rows] = np.where(recorder.touch_count[:, None] > 0, current, target)
         batch.set_space_bodies(self._space, _WRITE_FIELDS, self._write_buffer)
         recorder.start_period()
-        dt = cfg.substep_s
         space = self._space
-        for _ in range(cfg.substeps):
+        dt = self._substep_s
+        for _ in self._substep_range:
             space.step(dt)
         self._steps += 1
         self._read()
