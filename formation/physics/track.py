@@ -76,8 +76,8 @@ class Circle(Track):
 
 
 _ELLIPSE_TABLE_SIZE = 4096
-_ELLIPSE_COARSE = 64
-_ELLIPSE_NEWTON_STEPS = 6
+_ELLIPSE_COARSE = 32
+_ELLIPSE_NEWTON_STEPS = 4
 
 
 @dataclass(frozen=True)
@@ -86,7 +86,7 @@ class Ellipse(Track):
 
     Points are E(t) = centre + (semi_x cos t, semi_y sin t). Arc length s(t) comes from a table of the
     trapezoid integral of |E'(t)| on 4096 samples (spectrally accurate for the total length); `project`
-    finds the nearest t by a coarse search over 64 samples refined with Newton steps on
+    finds the nearest t by a coarse search over 32 samples refined with 4 Newton steps on
     d/dt |P - E(t)|^2 = 0.
     """
 

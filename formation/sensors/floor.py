@@ -31,6 +31,7 @@ DEFAULT_LINE_WIDTH_M = 0.02
 """Default width of the dark line, in m."""
 DEFAULT_SPOT_SCALE_M = 0.002
 """Default logistic scale of a sensor's floor spot, in m."""
+_DEFAULT_OFFSETS = FLOOR_SENSOR_FORWARD_M + 1j * np.array(FLOOR_SENSOR_LATERAL_M)
 
 
 def floor_sensor_points(
@@ -39,13 +40,14 @@ def floor_sensor_points(
     lateral: tuple[float, float, float] = FLOOR_SENSOR_LATERAL_M,
 ) -> np.ndarray:
     """World positions (N, 3, 2) of the 3 floor sensors of robots at poses (N, 3)."""
-    poses = np.asarray(poses, dtype=np.float64)
-    cos_h = np.cos(poses[:, 2])[:, None]
-    sin_h = np.sin(poses[:, 2])[:, None]
-    lat = np.asarray(lateral, dtype=np.float64)[None, :]
-    x = poses[:, 0:1] + forward * cos_h - lat * sin_h
-    y = poses[:, 1:2] + forward * sin_h + lat * cos_h
-    return np.stack([x, y], axis=-1)
+    poses = np.ascontiguousarray(poses, dtype=np.float64)
+    if forward == FLOOR_SENSOR_FORWARD_M and lateral == FLOOR_SENSOR_LATERAL_M:
+        offsets = _DEFAULT_OFFSETS
+    else:
+        offsets = forward + 1j * np.asarray(lateral, dtype=np.float64)
+    # complex arithmetic: world point = (x + i y) + e^(i heading) * (forward + i lateral)
+    points = poses[:, 0:2].view(np.complex128) + np.exp(1j * poses[:, 2:3]) * offsets
+    return points.view(np.float64).reshape(poses.shape[0], offsets.shape[0], 2)
 
 
 def line_profile(
@@ -53,8 +55,9 @@ def line_profile(
 ) -> np.ndarray:
     """Fraction in [0, 1] of a sensor spot covered by a line at lateral distance ``distance`` (any sign)."""
     half = line_width / 2.0
-    two_s = 2.0 * spot_scale
-    return 0.5 * (np.tanh((half - distance) / two_s) + np.tanh((half + distance) / two_s))
+    scaled = np.multiply(distance, 1.0 / (2.0 * spot_scale))
+    edge = half / (2.0 * spot_scale)
+    return 0.5 * (np.tanh(edge - scaled) + np.tanh(edge + scaled))
 
 
 def floor_readings(

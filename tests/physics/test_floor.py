@@ -11,6 +11,10 @@ def test_sensor_points_by_hand():
     # robot at (1, 2) heading +y: forward is +y, left is -x
     points = floor_sensor_points(np.array([[1.0, 2.0, math.pi / 2]]))
     assert np.allclose(points[0], [[0.99, 2.03], [1.0, 2.03], [1.01, 2.03]])
+    # other offsets, heading -x: forward is -x, left is -y
+    other = floor_sensor_points(np.array([[0.0, 0.0, math.pi], [0.0, 0.0, 0.0]]), 0.05, (0.02, 0.0, -0.02))
+    assert np.allclose(other[0], [[-0.05, -0.02], [-0.05, 0.0], [-0.05, 0.02]])
+    assert np.allclose(other[1], [[0.05, 0.02], [0.05, 0.0], [0.05, -0.02]])
 
 
 def test_profile_equals_box_convolved_with_logistic_spot():
