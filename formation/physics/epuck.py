@@ -42,3 +42,8 @@ SHELL_ELASTICITY = 0.0
 
 MOMENT_KG_M2 = 0.5 * MASS_KG * BODY_RADIUS_M**2
 """Moment of inertia of a uniform disc of the body's mass and radius."""
+
+FLOOR_SENSOR_FORWARD_M = 0.03
+"""Forward offset of the 3 floor (ground) sensors from the body centre (assumption, see sensors/floor.py)."""
+FLOOR_SENSOR_LATERAL_M = (0.01, 0.0, -0.01)
+"""Lateral offsets (left, centre, right) of the floor sensors, + = left (assumption, see sensors/floor.py)."""

@@ -24,8 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from formation.physics.epuck import AXLE_M, MAX_WHEEL_SPEED_M_S
-from formation.sensors.floor import FLOOR_SENSOR_FORWARD_M, FLOOR_SENSOR_LATERAL_M
+from formation.physics.epuck import AXLE_M, FLOOR_SENSOR_FORWARD_M, FLOOR_SENSOR_LATERAL_M, MAX_WHEEL_SPEED_M_S
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from formation.physics.kinematics import wrap_angle
+
 
 class Track(ABC):
     """A closed line on the floor, travelled in the direction of increasing arc length."""
@@ -63,9 +65,7 @@ class Circle(Track):
         )
 
     def tangent_at(self, s: np.ndarray | float) -> np.ndarray | float:
-        heading = np.asarray(s, dtype=np.float64) / self.radius + np.pi / 2.0
-        wrapped = np.pi - np.mod(np.pi - heading, 2.0 * np.pi)
-        return float(wrapped) if wrapped.ndim == 0 else wrapped
+        return wrap_angle(np.asarray(s, dtype=np.float64) / self.radius + np.pi / 2.0)
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         points = np.asarray(points, dtype=np.float64)

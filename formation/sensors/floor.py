@@ -3,7 +3,7 @@
 Geometry (our assumption; the GCtronic ground-sensor module puts its 3 down-looking IR sensors side by
 side under the front edge of the body, about 1 cm apart): in the robot frame (x forward, y left) the
 sensors sit at ``x = FLOOR_SENSOR_FORWARD_M`` = 0.03 m and ``y = +0.01, 0, -0.01`` m, ordered
-(left, centre, right).
+(left, centre, right); both constants live with the other e-puck constants in `formation.physics.epuck`.
 
 Reading model: each sensor sees a small spot of the floor whose intensity profile is a logistic
 distribution of scale ``spot_scale`` (default 0.002 m, i.e. a standard deviation of 3.6 mm). The
@@ -21,12 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from formation.physics.epuck import FLOOR_SENSOR_FORWARD_M, FLOOR_SENSOR_LATERAL_M
 from formation.physics.track import Track
 
-FLOOR_SENSOR_FORWARD_M = 0.03
-"""Forward offset of the 3 sensors from the body centre, in m."""
-FLOOR_SENSOR_LATERAL_M = (0.01, 0.0, -0.01)
-"""Lateral offsets (left, centre, right) of the sensors, + = left, in m."""
 DEFAULT_LINE_WIDTH_M = 0.02
 """Default width of the dark line, in m."""
 DEFAULT_SPOT_SCALE_M = 0.002
