@@ -54,7 +54,7 @@ def leader_accuracy(track: Track, seed: int, laps: float = 10.0) -> tuple[float,
         s, lateral = track.project(world.poses()[:, :2])
         offsets.append(abs(float(lateral[0])))
         speeds.append(leader.speed_m_s)
-        progress += (float(s[0]) - s_prev + track.length / 2) % track.length - track.length / 2
+        progress += float(track.arc_delta(s_prev, s[0]))
         s_prev = float(s[0])
     return float(np.mean(offsets)), float(np.max(offsets)), float(np.mean(speeds))
 

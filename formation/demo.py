@@ -76,7 +76,7 @@ def run_world_demo(n_followers: int = 4, steps: int = 2000, seed: int = 0) -> di
         poses = world.poses()
         s, lateral = track.project(poses[:1, :2])
         offsets[k] = abs(lateral[0])
-        progress += (float(s[0]) - s_prev + track.length / 2) % track.length - track.length / 2
+        progress += float(track.arc_delta(s_prev, s[0]))
         s_prev = float(s[0])
         for i in range(1, n):
             distances[k, i - 1], bearings[k, i - 1] = distance_and_bearing(poses[i], poses[i - 1])

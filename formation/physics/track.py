@@ -36,6 +36,11 @@ class Track(ABC):
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest line point of each of points (N, 2): (s (N,), signed lateral offset (N,), + = left)."""
 
+    def arc_delta(self, s_from: np.ndarray | float, s_to: np.ndarray | float) -> np.ndarray | float:
+        """Signed arc length from s_from to s_to the short way round, in [-length/2, length/2)."""
+        half = self.length / 2.0
+        return (np.subtract(s_to, s_from) + half) % self.length - half
+
     def polyline(self, n: int = 256) -> np.ndarray:
         """n points (n, 2) evenly spaced in arc length, for drawing (not closed: add the first point)."""
         return self.point_at(np.arange(n) * (self.length / n))

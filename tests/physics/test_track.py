@@ -91,3 +91,11 @@ def test_invalid_sizes_are_rejected():
         Circle(radius=0.0)
     with pytest.raises(ValueError):
         Ellipse(semi_x=-1.0)
+
+
+def test_arc_delta_takes_the_short_way_round():
+    circle = Circle(radius=1.0)  # length 2 pi
+    assert circle.arc_delta(0.1, 0.3) == pytest.approx(0.2)
+    assert circle.arc_delta(6.2, 0.1) == pytest.approx(0.1 + 2 * math.pi - 6.2)  # across s = 0
+    assert circle.arc_delta(0.1, 6.2) == pytest.approx(-(0.1 + 2 * math.pi - 6.2))
+    assert np.allclose(circle.arc_delta(np.array([0.0, 1.0]), np.array([1.0, 0.0])), [1.0, -1.0])
