@@ -26,6 +26,7 @@ Model (docs/physics.md has the details and the measured numbers):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +50,10 @@ _READ_FIELDS = (
     batch.BodyFields.ANGLE | batch.BodyFields.POSITION | batch.BodyFields.VELOCITY | batch.BodyFields.ANGULAR_VELOCITY
 )
 _WRITE_FIELDS = batch.BodyFields.VELOCITY | batch.BodyFields.ANGULAR_VELOCITY
+
+SCALAR_PATH_MAX_ROBOTS = 12
+"""Up to this many robots the per-period command maths runs on Python floats (faster than numpy's
+per-call overhead); above it, vectorised numpy. Both compute the same formulas."""
 
 
 @dataclass(frozen=True)
@@ -265,6 +270,9 @@ class World:
         self._chord = np.zeros(n)
         self._mid = np.zeros(n)
         self._zero = np.zeros(n, dtype=bool)
+        self._scalar = n <= SCALAR_PATH_MAX_ROBOTS
+        self._half_turn_per_m_s = half
+        self._commands = [(0.0, 0.0, 0.0, 0.0, 0.0)] * n
         self._no_wall = np.zeros(n, dtype=bool)
         self._no_wall.flags.writeable = False
         self._no_contacts = Contacts(pairs=(), wall=self._no_wall)
@@ -331,6 +339,9 @@ class World:
     def set_wheel_speeds(self, speeds: np.ndarray) -> None:
         """Command (N, 2) wheel speeds (left, right) in m/s, clipped to +- max; held from the next step on."""
         limit = self.config.max_wheel_speed_m_s
+        if self._scalar:
+            self._set_wheel_speeds_scalar(np.asarray(speeds, dtype=np.float64).tolist(), limit)
+            return
         wheels = self._wheels
         np.minimum(speeds, limit, out=wheels)
         np.maximum(wheels, -limit, out=wheels)
@@ -344,24 +355,69 @@ class World:
         np.divide(np.sin(half_turn), half_turn, out=chord, where=np.not_equal(half_turn, 0.0, out=self._zero))
         chord *= twist[:, 0]
 
-    def step(self) -> Contacts:
-        """Advance one control period with the commanded wheel speeds; return its contacts."""
+    def _set_wheel_speeds_scalar(self, speeds: list[list[float]], limit: float) -> None:
+        """`set_wheel_speeds` in plain Python floats: faster than numpy for a few robots."""
+        to_half_turn = self._half_turn_per_m_s
+        to_omega = 2.0 / self.config.control_period_s
+        commands = []
+        for left, right in speeds:
+            left = -limit if left < -limit else (limit if left > limit else left)
+            right = -limit if right < -limit else (limit if right > limit else right)
+            half_turn = (right - left) * to_half_turn
+            v = 0.5 * (left + right)
+            chord = v * math.sin(half_turn) / half_turn if half_turn != 0.0 else v
+            commands.append((left, right, half_turn, chord, half_turn * to_omega))
+        self._commands = commands
+
+    def _scalar_targets(self, interleaved: bool) -> list:
+        """Command velocities in plain Python: rows (vx, vy, omega), or with ``interleaved`` one flat
+        list with each robot's values twice (its body row, then its control body row)."""
+        headings = self._flat_state[self._flat_angle].tolist()
+        out: list = []
+        for heading, (_, _, half_turn, chord, omega) in zip(headings, self._commands):
+            mid = heading + half_turn
+            vx = chord * math.cos(mid)
+            vy = chord * math.sin(mid)
+            if interleaved:
+                out += (vx, vy, omega, vx, vy, omega)
+            else:
+                out.append((vx, vy, omega))
+        return out
+
+    def _vectorised_targets(self) -> None:
+        """Command velocities (vx, vy, omega) of all robots into the target array, in numpy."""
         target = self._target
         mid = self._mid
         np.add(self._flat_state[self._flat_angle], self._twist[:, 1], out=mid)
         np.multiply(self._chord, np.cos(mid), out=target[:, 0])
         np.multiply(self._chord, np.sin(mid), out=target[:, 1])
+
+    def _write_targets(self, free: bool) -> None:
+        """Copy the target array into the control rows, and into the rows of robots touching nothing."""
+        target = self._target
         write = self._write
-        recorder = self._recorder
-        if recorder.n_touching == 0 and self._interleaved:
+        if free and self._interleaved:
             write[: 2 * self._n].reshape(self._n, 2, 3)[...] = target[:, None, :]
-        elif recorder.n_touching == 0:
-            write[self._control_rows] = target
+            return
+        write[self._control_rows] = target
+        if free:
             write[self._robot_rows] = target
         else:
-            write[self._control_rows] = target
             current = self._state[self._robot_rows, self._vel_col : self._vel_col + 3]
-            write[self._robot_rows] = np.where(recorder.touch_count[:, None] > 0, current, target)
+            write[self._robot_rows] = np.where(self._recorder.touch_count[:, None] > 0, current, target)
+
+    def step(self) -> Contacts:
+        """Advance one control period with the commanded wheel speeds; return its contacts."""
+        recorder = self._recorder
+        free = recorder.n_touching == 0
+        if self._scalar and free and self._interleaved:
+            self._write.reshape(-1)[: 6 * self._n] = self._scalar_targets(interleaved=True)
+        else:
+            if self._scalar:
+                self._target[...] = self._scalar_targets(interleaved=False)
+            else:
+                self._vectorised_targets()
+            self._write_targets(free)
         batch.set_space_bodies(self._space, _WRITE_FIELDS, self._write_buffer)
         recorder.start_period()
         space = self._space
@@ -409,6 +465,8 @@ class World:
     @property
     def wheel_speeds(self) -> np.ndarray:
         """Copy of the clipped (N, 2) wheel speed command."""
+        if self._scalar:
+            return np.array([command[:2] for command in self._commands], dtype=np.float64).reshape(self._n, 2)
         return self._wheels.copy()
 
     @property

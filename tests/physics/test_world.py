@@ -194,3 +194,27 @@ def test_general_row_layout_matches_the_interleaved_fast_path():
             world.set_wheel_speeds(wheels)
             world.step()
     assert np.array_equal(fast.poses(), general.poses())
+
+
+@pytest.mark.parametrize("crowded", [False, True])
+def test_scalar_and_vectorised_command_paths_agree(crowded):
+    """Few robots use plain-Python command maths, many use numpy: both must drive the same world."""
+    rng = np.random.default_rng(13)
+    if crowded:  # 6 robots in a row 8 cm apart, centre to centre: many contacts
+        start = np.column_stack([np.arange(6) * 0.08 - 0.2, rng.uniform(-0.02, 0.02, 6), rng.uniform(-3, 3, 6)])
+    else:
+        start = line_up(Circle(), 6, spacing=0.1)
+    commands = rng.uniform(-0.13, 0.13, (150, 6, 2))
+    scalar, vectorised = World(6, poses=start), World(6, poses=start)
+    assert scalar._scalar
+    vectorised._scalar = False
+    touched = 0
+    for wheels in commands:
+        for world in (scalar, vectorised):
+            world.set_wheel_speeds(wheels)
+        contacts, other = scalar.step(), vectorised.step()
+        assert contacts.pairs == other.pairs and np.array_equal(contacts.wall, other.wall)
+        touched += contacts.any
+        assert np.array_equal(scalar.wheel_speeds, vectorised.wheel_speeds)
+    assert np.allclose(scalar.poses(), vectorised.poses(), rtol=0, atol=1e-12)  # measured: ~1e-15
+    assert (touched > 0) == crowded
