@@ -17,7 +17,8 @@ Model (docs/physics.md has the details and the measured numbers):
   by the traction-limited joints only, so pushes are bounded by the traction force.
 * Velocities of all bodies are written with one ``pymunk.batch.set_space_bodies`` call per period and
   poses read with one ``get_space_bodies`` call (setting attributes from Python costs more than the
-  physics).
+  physics). The command maths runs on Python floats for up to ``SCALAR_PATH_MAX_ROBOTS`` robots and
+  in numpy above (numpy's per-call overhead dominates for a few robots).
 * Contacts: ``space.on_collision`` begin/separate callbacks keep the set of touching pairs; `step`
   reports every robot-robot pair and robot-wall contact that existed at any time during the period.
 * `reset` rebuilds the Space from scratch, so a run depends only on the poses and the commands.
