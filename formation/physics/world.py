@@ -206,8 +206,9 @@ class World:
 
     def __init__(self, n_robots: int, config: WorldConfig | None = None, poses: np.ndarray | None = None) -> None:
         self.config = config if config is not None else WorldConfig()
-        if poses is None:
-            poses = line_up(Circle(), n_robots, spacing=4.0 * self.config.body_radius_m)
+        if poses is None:  # on the default circle, 4 body radii apart (closer if they would not fit)
+            circle = Circle()
+            poses = line_up(circle, n_robots, spacing=min(4.0 * self.config.body_radius_m, circle.length / n_robots))
         self.reset(poses)
         if self.n_robots != n_robots:
             raise ValueError(f"poses has {self.n_robots} rows, expected n_robots = {n_robots}")
