@@ -3,8 +3,8 @@
 Run: .venv/bin/python benchmarks/physics.py
 
 Cost: set_wheel_speeds + step, median over repeats.
-Robots start lined up on the default circle (4 body radii apart) and drive a gentle left arc,
-like the leader and followers do, so no contacts happen.
+Robots start lined up on the default circle (4 body radii apart, closer for many robots) and all
+drive along it at the same speed, like the leader and followers do, so no contacts happen (checked).
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import timeit
 
 import numpy as np
 
+from formation.physics.epuck import AXLE_M
 from formation.physics.leader import Leader
 from formation.physics.track import Circle, Ellipse, Track
 from formation.physics.world import World, line_up
@@ -28,14 +29,20 @@ def control_period_us(n_robots: int, number: int = 2000, repeat: int = 15) -> tu
     the shared machine, so it is the steadier of the two numbers.
     """
     world = World(n_robots)
-    speeds = np.tile([0.05, 0.06], (n_robots, 1))
+    # every robot drives the default circle (radius 0.5 m) at 0.055 m/s, so none collide
+    v, omega = 0.055, 0.055 / 0.5
+    speeds = np.tile([v - omega * AXLE_M / 2, v + omega * AXLE_M / 2], (n_robots, 1))
+    contacts = 0
 
     def period() -> None:
+        nonlocal contacts
         world.set_wheel_speeds(speeds)
-        world.step()
+        contacts += world.step().any
 
     wall = timeit.repeat(period, number=number, repeat=repeat)
     cpu = timeit.Timer(period, timer=time.process_time).repeat(number=number, repeat=repeat)
+    if contacts:
+        raise RuntimeError(f"{contacts} periods with contacts: the benchmark is meant to be contact-free")
     return statistics.median(wall) / number * 1e6, statistics.median(cpu) / number * 1e6
 
 
