@@ -1,8 +1,8 @@
 """Contacts of one control period, and the Pymunk callbacks that record them.
 
-`ContactRecorder` (internal to `World`) is installed with ``space.on_collision`` begin/separate callbacks for
-robot-robot and robot-wall pairs. It keeps the pairs touching now and the pairs that touched at any
-time during the current period (touching at its start, or began during it).
+`ContactRecorder` (internal to `World`) is installed with ``space.on_collision`` begin/separate
+callbacks for robot-robot and robot-wall pairs. It keeps the pairs touching now and the pairs that
+touched at any time during the current period (touching at its start, or began during it).
 """
 
 from __future__ import annotations
