@@ -74,7 +74,7 @@ def main() -> None:
                   f"max {peak * 1000:.3f} mm, mean speed {speed:.4f} m/s")  # fmt: skip
     for n_robots in (1, 5, 17, 33):
         wall, cpu = control_period_us(n_robots)
-        print(f"N = {n_robots:2d}: {wall:6.1f} us per control period (median wall clock; median CPU time {cpu:5.1f} us)")
+        print(f"N = {n_robots:2d}: {wall:6.1f} us per control period (median wall clock; median CPU {cpu:5.1f} us)")
 
 
 if __name__ == "__main__":

@@ -106,13 +106,18 @@ def run_world_demo(n_followers: int = 4, steps: int = 2000, seed: int = 0) -> di
 
 def print_world_demo(summary: dict) -> None:
     """Print the summary of `run_world_demo` as a few readable lines."""
-    print(f"World demo: leader + {len(summary['followers'])} followers, {summary['steps']} steps "
-          f"({summary['simulated_s']:.1f} s simulated)")  # fmt: skip
+    n_followers = len(summary["followers"])
+    print(f"World demo: leader + {n_followers} followers, {summary['steps']} steps ({summary['simulated_s']:.1f} s)")
     print(f"Followers: {summary['controller']}")
-    print(f"Leader: {summary['laps']:.2f} laps of the circle, lateral offset from the line "
-          f"mean {summary['leader_mean_offset_m'] * 1000:.2f} mm, max {summary['leader_max_offset_m'] * 1000:.2f} mm")  # fmt: skip
+    mean_mm = summary["leader_mean_offset_m"] * 1000
+    max_mm = summary["leader_max_offset_m"] * 1000
+    print(f"Leader: {summary['laps']:.2f} laps of the circle, offset from the line mean {mean_mm:.2f} mm, max {max_mm:.2f} mm")
+    target_cm = summary["target_distance_m"] * 100
     for follower in summary["followers"]:
-        print(f"  {follower['name']}: mean distance {follower['mean_distance_m'] * 100:.1f} cm "
-              f"(target {summary['target_distance_m'] * 100:.1f} cm, error {follower['mean_distance_error_m'] * 100:+.1f} cm), "
-              f"mean |bearing| {math.degrees(follower['mean_abs_bearing_rad']):.1f} deg")  # fmt: skip
-    print(f"Contacts (robot-period counts): robot-robot {summary['robot_contacts']}, robot-wall {summary['wall_contacts']}")
+        distance_cm = follower["mean_distance_m"] * 100
+        error_cm = follower["mean_distance_error_m"] * 100
+        bearing_deg = math.degrees(follower["mean_abs_bearing_rad"])
+        print(f"  {follower['name']}: mean distance {distance_cm:.1f} cm (target {target_cm:.1f} cm, "
+              f"error {error_cm:+.1f} cm), mean |bearing| {bearing_deg:.1f} deg")  # fmt: skip
+    robot, wall = summary["robot_contacts"], summary["wall_contacts"]
+    print(f"Contacts: robot-robot {robot} (pair x period), robot-wall {wall} (robot x period)")
