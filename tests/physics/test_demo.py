@@ -1,5 +1,8 @@
 import math
 
+import numpy as np
+import pytest
+
 from formation.demo import (
     FOLLOW_DISTANCE_M,
     distance_and_bearing,
@@ -7,9 +10,6 @@ from formation.demo import (
     proportional_follow,
     run_world_demo,
 )
-
-import numpy as np
-import pytest
 
 
 def test_distance_and_bearing_by_hand():
