@@ -2,6 +2,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from formation.physics.epuck import AXLE_M, MAX_WHEEL_SPEED_M_S
 from formation.physics.kinematics import (
@@ -73,3 +75,17 @@ def test_chord_speed_is_chord_length_over_time():
     v, omega, dt = 0.1, 3.0, 0.4
     assert chord_speed(v, omega, dt) * dt == pytest.approx(2 * (v / omega) * math.sin(omega * dt / 2))
     assert chord_speed(0.1, 0.0, 0.4) == pytest.approx(0.1)
+
+_finite = st.floats(-5.0, 5.0, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=_finite, y=_finite, h=st.floats(-10, 10), v=st.floats(-0.2, 0.2), omega=st.floats(-6, 6),
+       dt=st.floats(0.001, 1.0))  # fmt: skip
+def test_unicycle_step_composes(x, y, h, v, omega, dt):
+    """Constant (v, omega) for dt equals two halves: a property of the exact flow, not of any scheme."""
+    pose = np.array([x, y, h])
+    whole = unicycle_step(pose, v, omega, dt)
+    halves = unicycle_step(unicycle_step(pose, v, omega, dt / 2), v, omega, dt / 2)
+    assert np.allclose(whole[:2], halves[:2], atol=1e-12)
+    assert abs(wrap_angle(whole[2] - halves[2])) < 1e-9
