@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from formation import __version__
 
@@ -16,8 +17,73 @@ class UserError(Exception):
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    print(f"formation {__version__}: the world simulation arrives with the physics package.")
+    out = Path(args.out)
+    code = _cmd_run(argparse.Namespace(scenario=args.scenario, steps=args.steps, seed=None, out=str(out),
+                                       resume=None, spawn=False, connect=None, no_progress=False))
+    if code == 0:
+        print(f"\nfigures:   {out / 'heatmaps.png'}  {out / 'curves.png'}")
+        print(f"metrics:   {out / 'metrics.json'}")
+        print(f"recording: {out / 'recording.rrd'}   open it with:  rerun {out / 'recording.rrd'}")
+    return code
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from formation.run import RunFolderError, Trainer, with_run_overrides
+    from formation.scenario import load_scenario
+    from formation.yamlconfig import ConfigError
+
+    try:
+        if args.resume:
+            if args.scenario or args.seed is not None:
+                raise UserError("--resume takes the scenario and seed from the run folder; drop SCENARIO/--seed")
+            trainer = Trainer.resume(args.resume, spawn=args.spawn, connect=args.connect)
+            print(f"resuming {args.resume} at step {trainer.step_count}")
+        else:
+            if not args.scenario:
+                raise UserError("give a SCENARIO file or --resume RUN_DIR")
+            scenario = with_run_overrides(load_scenario(args.scenario), steps=args.steps, seed=args.seed)
+            out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-seed{scenario.run.seed}"
+            if (out / "metrics.json").exists() or (out / "checkpoint").exists():
+                raise UserError(f"{out} already holds a run; choose another --out or continue it with --resume {out}")
+            trainer = Trainer(scenario, out, spawn=args.spawn, connect=args.connect)
+            trainer.start()
+        summary = trainer.train(args.steps if args.resume else None, progress=not args.no_progress)
+    except (ConfigError, RunFolderError) as error:
+        raise UserError(str(error)) from None
+    if summary:
+        _print_summary(summary, trainer.out_dir)
     return 0
+
+
+def _print_summary(summary: dict, out: Path) -> None:
+    print(f"{summary['steps']} steps in {summary['wall_time_s']:.1f} s ({summary['steps_per_second']:.0f} steps/s) -> {out}")
+    print(f"{'follower':<12}{'optimal cell':>14}{'3x3 (window)':>14}{'3x3 (all)':>11}{'stabilised at':>15}{'losses':>8}{'contacts':>9}")
+    for agent, f in summary["followers"].items():
+        stable = f["stabilisation_step"]
+        print(f"{agent:<12}{f['window']['share_optimal_cell']:>14.1%}{f['window']['share_3x3']:>14.1%}"
+              f"{f['all']['share_3x3']:>11.1%}{stable if stable is not None else 'never':>15}{f['losses']:>8}{f['collisions']:>9}")
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from formation.report import draw_run_figures
+
+    run_dir = Path(args.run_dir)
+    for name in ("metrics.json", "curves.npz", "scenario.yaml"):
+        if not (run_dir / name).is_file():
+            raise UserError(f"{run_dir}: not a finished run folder ({name} is missing)")
+    for path in draw_run_figures(run_dir):
+        print(path)
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -27,8 +93,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"formation {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    demo = sub.add_parser("demo", help="run the default demo")
+    demo = sub.add_parser("demo", help="train the quick scenario into runs/demo (what `make demo` runs)")
+    demo.add_argument("--scenario", default=str(Path(__file__).resolve().parent.parent / "scenarios" / "quick.yaml"))
+    demo.add_argument("--steps", type=int, default=None, help="override the scenario's run.steps")
+    demo.add_argument("--out", default="runs/demo")
     demo.set_defaults(func=_cmd_demo)
+
+    run = sub.add_parser("run", help="train a scenario; writes a run folder (metrics, weights, figures, recording)")
+    run.add_argument("scenario", nargs="?", help="scenario YAML file")
+    run.add_argument("--steps", type=_positive_int, help="override run.steps (with --resume: the new total)")
+    run.add_argument("--seed", type=int, help="override run.seed")
+    run.add_argument("--out", help="run folder (default runs/<name>-seed<seed>)")
+    run.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its checkpoint")
+    view = run.add_mutually_exclusive_group()
+    view.add_argument("--spawn", action="store_true", help="also open a rerun viewer")
+    view.add_argument("--connect", metavar="ADDR", help="also stream to a running rerun viewer")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.set_defaults(func=_cmd_run)
+
+    report = sub.add_parser("report", help="redraw heatmaps.png and curves.png of a run folder")
+    report.add_argument("run_dir")
+    report.set_defaults(func=_cmd_report)
     return parser
 
 

@@ -95,8 +95,10 @@ class Followers(_Frozen):
 class Noise(_Frozen):
     sigma_m: float = Field(0.0, ge=0.0, le=0.1)
     """Gaussian noise on each IR distance reading, m (0 = off)."""
-    ambient_offset_m: float = Field(0.0, ge=-0.1, le=0.1)
-    """Ambient-light distortion: constant offset added to readings, m (0 = off)."""
+    ambient_offset: float = Field(0.0, ge=-1.0, le=1.0)
+    """Ambient-light distortion: offset added to each activation 1 - d/range (0 = off)."""
+    ambient_sigma: float = Field(0.0, ge=0.0, le=1.0)
+    """Ambient-light distortion: per-reading Gaussian spread of that offset (0 = off)."""
 
 
 class Sensors(_Frozen):

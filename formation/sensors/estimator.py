@@ -12,15 +12,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from formation.physics.kinematics import wrap_angle
 from formation.sensors.proximity import BODY_RADIUS_M, IR_BEARINGS_RAD, RANGE_M
 
 FRONT_SENSORS = (0, 1, 2, 5, 6, 7)
 """Sensors used by the estimator: ps3/ps4 face backwards, where the follower behind is."""
-
-
-def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
-    """Wrap angles in rad to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(angle, dtype=np.float64), 2.0 * np.pi)
 
 
 def absolute_errors(poses: np.ndarray, optimal_distance: float) -> tuple[np.ndarray, np.ndarray]:

@@ -27,9 +27,9 @@ from functools import lru_cache
 
 import numpy as np
 
-BODY_RADIUS_M = 0.037
-IR_BEARINGS_DEG = (-17.0, -49.0, -90.0, -153.0, 153.0, 90.0, 49.0, 17.0)
-IR_BEARINGS_RAD = tuple(math.radians(b) for b in IR_BEARINGS_DEG)
+from formation.physics.epuck import BODY_RADIUS_M, IR_BEARINGS_RAD  # the pinned constants
+
+IR_BEARINGS_DEG = tuple(math.degrees(b) for b in IR_BEARINGS_RAD)
 RANGE_M = 0.15
 APERTURE_RAD = math.radians(70.0)
 """Default full cone angle (70 deg): see docs/sensors.md for why."""
