@@ -296,7 +296,7 @@ class FormationEnv(ParallelEnv):
         """(JSON-able scalars, plain arrays) from which `set_state` rebuilds this env exactly."""
         scalars = {
             "rng": self._rng.bit_generator.state, "cycles": self.cycles,
-            "leader_speed_m_s": self.leader.speed_m_s, "leader_last_side": self.leader._last_side,
+            "leader": self.leader.get_state(),
         }
         arrays = {"poses": self.world.poses(), "unseen": self._unseen, "last_angle": self._last_angle}
         return scalars, arrays
@@ -306,8 +306,7 @@ class FormationEnv(ParallelEnv):
         self.agents = self.possible_agents[:]
         self.world = World(self.n_followers + 1, self.world_config, arrays["poses"])
         self.leader = Leader(self.leader_config)
-        self.leader.speed_m_s = float(scalars["leader_speed_m_s"])
-        self.leader._last_side = float(scalars["leader_last_side"])
+        self.leader.set_state(scalars["leader"])
         self._rng = np.random.default_rng()
         self._rng.bit_generator.state = scalars["rng"]
         self.cycles = int(scalars["cycles"])

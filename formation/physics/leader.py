@@ -90,6 +90,15 @@ class Leader:
         self.speed_m_s = float(rng.uniform(cfg.min_speed_m_s, cfg.max_speed_m_s))
         self._last_side = 1.0
 
+    def get_state(self) -> dict[str, float]:
+        """The leader's memory (current speed, side the line was last seen on), for checkpoints."""
+        return {"speed_m_s": self.speed_m_s, "last_side": self._last_side}
+
+    def set_state(self, state: dict[str, float]) -> None:
+        """Restore what `get_state` returned."""
+        self.speed_m_s = float(state["speed_m_s"])
+        self._last_side = float(state["last_side"])
+
     def command(self, readings: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
         """Wheel speeds (v_left, v_right) in m/s for the next period from the 3 floor readings."""
         cfg = self.config
