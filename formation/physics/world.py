@@ -195,6 +195,16 @@ class World:
         self._no_wall.flags.writeable = False
         self._no_contacts = Contacts(pairs=(), wall=self._no_wall)
         self._read()
+        self._check_layout()
+
+    def _check_layout(self) -> None:
+        """The batch records must agree with Pymunk's attributes (guards against a layout change)."""
+        body = self._bodies[-1]
+        row = self._state[self._robot_rows][-1]
+        expected = (body.angle, body.position.x, body.position.y)
+        found = (row[self._angle_col], row[self._pos_col], row[self._pos_col + 1])
+        if expected != found:
+            raise RuntimeError(f"pymunk.batch record layout changed: expected {expected}, read {found}")
 
     def _add_walls(self, space: pymunk.Space) -> None:
         cfg = self.config
@@ -229,14 +239,8 @@ class World:
         )
         self._robot_rows = _as_index(robot_rows)
         self._control_rows = _as_index(control_rows)
-        layout = batch.get_body_layout(_READ_FIELDS)
-        self._read_stride = layout.float_stride
-        self._angle_col = layout[batch.BodyFields.ANGLE][0]
-        self._pos_col = layout[batch.BodyFields.POSITION][0]
-        self._vel_col = layout[batch.BodyFields.VELOCITY][0]
+        self._read_stride, self._angle_col, self._pos_col, self._vel_col = _read_layout()
         self._flat_angle = _flat_index(self._robot_rows, self._read_stride, self._angle_col)
-        write_layout = batch.get_body_layout(_WRITE_FIELDS)
-        assert write_layout.float_stride == 3 and write_layout[batch.BodyFields.VELOCITY][0] == 0
         self._write = np.zeros((self._n_rows, 3))
         self._write_buffer = batch.Buffer()
         self._write_buffer.set_float_buf(self._write.reshape(-1))
@@ -401,6 +405,24 @@ class World:
     def space(self) -> pymunk.Space:
         """The Pymunk space, for queries (e.g. sensor equivalence tests); do not add or remove bodies."""
         return self._space
+
+
+def _read_layout() -> tuple[int, int, int, int]:
+    """(stride, angle column, position column, velocity column) of the `_READ_FIELDS` batch records.
+
+    Pymunk >= 7.4 reports the layout. Pymunk 7.3 has no layout query and packs fields by flag value
+    (position, angle, velocity, angular velocity). `World._check_layout` verifies the result on every
+    build. In both versions the write records (velocity, angular velocity) are (vx, vy, omega).
+    """
+    get_layout = getattr(batch, "get_body_layout", None)
+    if get_layout is None:  # pymunk 7.3
+        return 6, 2, 0, 3
+    layout = get_layout(_READ_FIELDS)
+    write = get_layout(_WRITE_FIELDS)
+    if write.float_stride != 3 or write[batch.BodyFields.VELOCITY][0] != 0:
+        raise RuntimeError("unexpected pymunk.batch write layout")
+    fields = batch.BodyFields
+    return layout.float_stride, layout[fields.ANGLE][0], layout[fields.POSITION][0], layout[fields.VELOCITY][0]
 
 
 def _as_index(rows: list[int]) -> slice | np.ndarray:
