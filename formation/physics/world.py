@@ -133,8 +133,8 @@ class World:
     def reset(self, poses: np.ndarray) -> None:
         """Rebuild the Space from scratch with robots at poses (N, 3), at rest, wheel speeds zero."""
         poses = np.asarray(poses, dtype=np.float64)
-        if poses.ndim != 2 or poses.shape[1] != 3:
-            raise ValueError(f"poses must have shape (N, 3), got {poses.shape}")
+        if poses.ndim != 2 or poses.shape[1] != 3 or poses.shape[0] < 1:
+            raise ValueError(f"poses must have shape (N, 3) with N >= 1, got {poses.shape}")
         cfg = self.config
         n = poses.shape[0]
         space = pymunk.Space()
@@ -199,10 +199,9 @@ class World:
 
     def _check_layout(self) -> None:
         """The batch records must agree with Pymunk's attributes (guards against a layout change)."""
-        body = self._bodies[-1]
-        row = self._state[self._robot_rows][-1]
-        expected = (body.angle, body.position.x, body.position.y)
-        found = (row[self._angle_col], row[self._pos_col], row[self._pos_col + 1])
+        rows = self._state[self._robot_rows]
+        expected = [(body.angle, body.position.x, body.position.y) for body in self._bodies]
+        found = [(row[self._angle_col], row[self._pos_col], row[self._pos_col + 1]) for row in rows.tolist()]
         if expected != found:
             raise RuntimeError(f"pymunk.batch record layout changed: expected {expected}, read {found}")
 

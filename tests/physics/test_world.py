@@ -179,6 +179,8 @@ def test_world_rejects_bad_shapes():
     with pytest.raises(ValueError):
         World(3, poses=np.zeros((2, 3)))
     with pytest.raises(ValueError):
+        World(0, poses=np.zeros((0, 3)))
+    with pytest.raises(ValueError):
         WorldConfig(substeps=0)
 
 
