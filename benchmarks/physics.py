@@ -17,7 +17,7 @@ import numpy as np
 
 from formation.physics.epuck import AXLE_M
 from formation.physics.leader import Leader
-from formation.physics.track import Circle, Ellipse, Track
+from formation.physics.track import Circle, Ellipse, RoundedRectangle, Track
 from formation.physics.world import World, line_up
 from formation.sensors.floor import floor_readings
 
@@ -67,7 +67,8 @@ def leader_accuracy(track: Track, seed: int, laps: float = 10.0) -> tuple[float,
 
 
 def main() -> None:
-    for name, track in (("circle r=0.5", Circle()), ("ellipse 0.6x0.4", Ellipse())):
+    tracks = (("circle r=0.5", Circle()), ("ellipse 0.6x0.4", Ellipse()), ("rounded rect 1.2x0.8 r=0.2", RoundedRectangle()))
+    for name, track in tracks:
         for seed in (0, 1, 2):
             mean, peak, speed = leader_accuracy(track, seed)
             print(f"leader, {name}, seed {seed}, 10 laps: |offset| mean {mean * 1000:.3f} mm, "

@@ -163,5 +163,104 @@ class Ellipse(Track):
         return self._s_of_t(t), lateral
 
 
-TRACKS: dict[str, type[Track]] = {"circle": Circle, "ellipse": Ellipse}
+@dataclass(frozen=True)
+class RoundedRectangle(Track):
+    """An axis-aligned rectangle with rounded corners, travelled counter-clockwise.
+
+    s = 0 at the middle of the right side (centre_x + half_x, centre_y). The line is the set of points at
+    distance ``corner_radius`` from the inner rectangle [-a, a] x [-b, b] (a = half_x - r, b = half_y - r),
+    which makes `project` analytic: clamp the point to the inner rectangle, then step out by r.
+    """
+
+    half_x: float = 0.6
+    """Half the outer width along x, in m."""
+    half_y: float = 0.4
+    """Half the outer height along y, in m."""
+    corner_radius: float = 0.2
+    """Radius of the 4 corner arcs, in m (0 < r < min(half_x, half_y))."""
+    centre: tuple[float, float] = (0.0, 0.0)
+    """Centre (x, y) in m."""
+    _pieces: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not 0 < self.corner_radius < min(self.half_x, self.half_y):
+            raise ValueError("need 0 < corner_radius < min(half_x, half_y)")
+        a, b, r = self.half_x - self.corner_radius, self.half_y - self.corner_radius, self.corner_radius
+        quarter = r * np.pi / 2
+        # rows: start s, is_arc, x, y (line start or arc centre), angle (line heading or arc start angle)
+        rows, start = [], 0.0
+        for length, is_arc, x, y, angle in (
+            (b, 0, a + r, 0.0, np.pi / 2), (quarter, 1, a, b, 0.0), (2 * a, 0, a, b + r, np.pi),
+            (quarter, 1, -a, b, np.pi / 2), (2 * b, 0, -a - r, b, -np.pi / 2), (quarter, 1, -a, -b, np.pi),
+            (2 * a, 0, -a, -b - r, 0.0), (quarter, 1, a, -b, 3 * np.pi / 2), (b, 0, a + r, -b, np.pi / 2),
+        ):  # fmt: skip
+            rows.append((start, is_arc, x, y, angle))
+            start += length
+        object.__setattr__(self, "_pieces", np.array(rows))
+
+    @property
+    def length(self) -> float:
+        a, b = self.half_x - self.corner_radius, self.half_y - self.corner_radius
+        return 4.0 * (a + b) + 2.0 * np.pi * self.corner_radius
+
+    def _piece_at(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        s = np.mod(np.asarray(s, dtype=np.float64), self.length)
+        index = np.clip(np.searchsorted(self._pieces[:, 0], s, side="right") - 1, 0, len(self._pieces) - 1)
+        return self._pieces[index], s - self._pieces[index, 0]
+
+    def point_at(self, s: np.ndarray | float) -> np.ndarray:
+        piece, along = self._piece_at(s)
+        r = self.corner_radius
+        is_arc = piece[..., 1] > 0
+        angle = np.where(is_arc, piece[..., 4] + along / r, piece[..., 4])
+        x = np.where(is_arc, piece[..., 2] + r * np.cos(angle), piece[..., 2] + along * np.cos(angle))
+        y = np.where(is_arc, piece[..., 3] + r * np.sin(angle), piece[..., 3] + along * np.sin(angle))
+        return np.stack([x + self.centre[0], y + self.centre[1]], axis=-1)
+
+    def tangent_at(self, s: np.ndarray | float) -> np.ndarray | float:
+        piece, along = self._piece_at(s)
+        is_arc = piece[..., 1] > 0
+        return wrap_angle(np.where(is_arc, piece[..., 4] + along / self.corner_radius + np.pi / 2, piece[..., 4]))
+
+    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        points = np.asarray(points, dtype=np.float64)
+        r = self.corner_radius
+        a, b = self.half_x - r, self.half_y - r
+        px = points[..., 0] - self.centre[0]
+        py = points[..., 1] - self.centre[1]
+        qx, qy = np.clip(px, -a, a), np.clip(py, -b, b)  # nearest point of the inner rectangle
+        gap = np.hypot(px - qx, py - qy)
+        outside = gap > 0
+        # inside the inner rectangle: leave through the nearest side
+        to_side = np.minimum(a - np.abs(px), b - np.abs(py))
+        through_x = (a - np.abs(px)) <= (b - np.abs(py))
+        qx = np.where(outside | ~through_x, qx, np.copysign(a, px))
+        qy = np.where(outside | through_x, qy, np.copysign(b, py))
+        safe_gap = np.where(outside, gap, 1.0)
+        nx = np.where(outside, (px - qx) / safe_gap, np.where(through_x, np.copysign(1.0, px), 0.0))
+        ny = np.where(outside, (py - qy) / safe_gap, np.where(through_x, 0.0, np.copysign(1.0, py)))
+        lateral = np.where(outside, r - gap, r + to_side)
+        s = self._arc_length(qx, qy, nx, ny, a, b, r)
+        return s, lateral
+
+    def _arc_length(self, qx, qy, nx, ny, a, b, r) -> np.ndarray:
+        """Arc length of the line point q + r n (q on the inner rectangle, n its outward unit normal)."""
+        quarter = r * np.pi / 2
+        up = np.arctan2(np.abs(ny), np.abs(nx))  # angle of n from the x axis toward the y axis, in [0, pi/2]
+        top, bottom, right, left = qy == b, qy == -b, qx == a, qx == -a
+        choices = [
+            (right & top, b + r * up),
+            (left & top, b + quarter + 2 * a + r * (np.pi / 2 - up)),
+            (left & bottom, 3 * b + 2 * quarter + 2 * a + r * up),
+            (right & bottom, 3 * b + 3 * quarter + 4 * a + r * (np.pi / 2 - up)),
+            (right, qy),
+            (top, b + quarter + (a - qx)),
+            (left, 2 * quarter + 2 * a + 2 * b - qy),
+            (bottom, 3 * b + 3 * quarter + 2 * a + (qx + a)),
+        ]
+        s = np.select([c for c, _ in choices], [v for _, v in choices], default=0.0)
+        return np.mod(s, self.length)
+
+
+TRACKS: dict[str, type[Track]] = {"circle": Circle, "ellipse": Ellipse, "rounded_rectangle": RoundedRectangle}
 """Scenario name -> track class; call it with the track's keyword arguments."""

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from formation.physics.leader import Leader, LeaderConfig, line_position
-from formation.physics.track import Circle, Ellipse
+from formation.physics.track import Circle, Ellipse, RoundedRectangle
 from formation.physics.world import World, line_up
 from formation.sensors.floor import floor_readings
 
@@ -50,6 +50,11 @@ def test_leader_follows_an_ellipse_and_recovers_from_an_offset_start():
     offsets, _, laps, _ = run_leader(track, seed=1, laps=1, start=start)
     assert offsets[0] > 0.01
     assert offsets[200:].max() < 0.01  # settled after 10 s and stays on the line
+
+
+def test_leader_follows_the_corners_of_a_rounded_rectangle():
+    offsets, _, laps, _ = run_leader(RoundedRectangle(), seed=2, laps=1)
+    assert laps >= 1 and offsets.mean() < 0.001 and offsets.max() < 0.003
 
 
 def test_same_seed_same_poses_different_seed_different_speeds():

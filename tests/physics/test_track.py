@@ -3,10 +3,10 @@ import math
 import numpy as np
 import pytest
 
-from formation.physics.track import TRACKS, Circle, Ellipse
+from formation.physics.track import TRACKS, Circle, Ellipse, RoundedRectangle
 
 
-@pytest.fixture(params=["circle", "ellipse"])
+@pytest.fixture(params=["circle", "ellipse", "rounded_rectangle"])
 def track(request):
     return TRACKS[request.param]()
 
@@ -99,3 +99,33 @@ def test_arc_delta_takes_the_short_way_round():
     assert circle.arc_delta(6.2, 0.1) == pytest.approx(0.1 + 2 * math.pi - 6.2)  # across s = 0
     assert circle.arc_delta(0.1, 6.2) == pytest.approx(-(0.1 + 2 * math.pi - 6.2))
     assert np.allclose(circle.arc_delta(np.array([0.0, 1.0]), np.array([1.0, 0.0])), [1.0, -1.0])
+
+
+def test_rounded_rectangle_against_a_hand_built_dense_outline():
+    track = RoundedRectangle(half_x=0.6, half_y=0.4, corner_radius=0.15, centre=(0.05, -0.02))
+    a, b, r = 0.45, 0.25, 0.15
+    assert track.length == pytest.approx(4 * (a + b) + 2 * math.pi * r)
+    # reference outline: 4 sides and 4 quarter arcs, sampled every ~0.2 mm
+    u = np.linspace(0.0, 1.0, 5001)
+    phi = u * math.pi / 2
+    parts = [
+        np.column_stack([np.full_like(u, a + r), -b + 2 * b * u]),
+        np.column_stack([a - 2 * a * u, np.full_like(u, b + r)]),
+        np.column_stack([np.full_like(u, -a - r), b - 2 * b * u]),
+        np.column_stack([-a + 2 * a * u, np.full_like(u, -b - r)]),
+    ]
+    for cx, cy, start in ((a, b, 0.0), (-a, b, math.pi / 2), (-a, -b, math.pi), (a, -b, 1.5 * math.pi)):
+        parts.append(np.column_stack([cx + r * np.cos(start + phi), cy + r * np.sin(start + phi)]))
+    dense = np.vstack(parts) + [0.05, -0.02]
+    points = np.random.default_rng(4).uniform(-0.8, 0.8, (300, 2))
+    nearest = np.sqrt(((points[:, None, :] - dense[None, :, :]) ** 2).sum(-1)).min(axis=1)
+    s, lateral = track.project(points)
+    assert np.all(np.abs(lateral) <= nearest + 1e-12)
+    assert np.allclose(np.abs(lateral), nearest, atol=2e-5)  # sampling error of the reference
+    assert np.allclose(np.hypot(*(points - track.point_at(s)).T), np.abs(lateral), atol=1e-9)
+    # + inside (left of CCW travel): inside the outline <=> within r of the inner rectangle or inside it
+    q = np.clip(points - [0.05, -0.02], [-a, -b], [a, b])
+    inside = np.hypot(*(points - [0.05, -0.02] - q).T) < r
+    assert np.all((lateral > 0) == inside)
+    # s = 0 at the middle of the right side, heading +y
+    assert np.allclose(track.point_at(0.0), [0.05 + a + r, -0.02]) and track.tangent_at(0.0) == pytest.approx(math.pi / 2)
