@@ -64,6 +64,13 @@ def _print_summary(summary: dict, out: Path) -> None:
               f"{f['all']['share_3x3']:>11.1%}{stable if stable is not None else 'never':>15}{f['losses']:>8}{f['collisions']:>9}")
 
 
+def _cmd_world(args: argparse.Namespace) -> int:
+    from formation.demo import print_world_demo, run_world_demo
+
+    print_world_demo(run_world_demo(n_followers=args.followers, steps=args.steps, seed=args.seed))
+    return 0
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from formation.report import draw_run_figures
 
@@ -110,6 +117,12 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--connect", metavar="ADDR", help="also stream to a running rerun viewer")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
+
+    world = sub.add_parser("world", help="the world with a hand-written proportional follow controller (no learning; a baseline)")
+    world.add_argument("--followers", type=_positive_int, default=4)
+    world.add_argument("--steps", type=_positive_int, default=2000)
+    world.add_argument("--seed", type=int, default=0)
+    world.set_defaults(func=_cmd_world)
 
     report = sub.add_parser("report", help="redraw heatmaps.png and curves.png of a run folder")
     report.add_argument("run_dir")

@@ -48,7 +48,7 @@ class World(_Frozen):
     """Side of the square arena (walls) centred on the track, in m."""
     dt: float = Field(0.05, gt=0.001, le=0.5)
     """Control period in s (one env step)."""
-    substeps: int = Field(5, ge=1, le=100)
+    substeps: int = Field(4, ge=1, le=100)
     """Physics substeps per control period."""
 
     @model_validator(mode="after")
