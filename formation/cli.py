@@ -114,6 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
     report = sub.add_parser("report", help="redraw heatmaps.png and curves.png of a run folder")
     report.add_argument("run_dir")
     report.set_defaults(func=_cmd_report)
+    from formation.sweep.cli import add_parser as add_sweep_parser  # sweep: formation/sweep/cli.py
+    add_sweep_parser(sub)
     return parser
 
 
