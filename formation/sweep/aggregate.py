@@ -1,8 +1,8 @@
 """Sweep results: one row per trial (`results.csv`) and a per-combination summary table.
 
 Row columns: `trial`, `group` (the grid combination), one column per grid key (full dotted
-name), `seed`, `status` (ok / failed / interrupted), `source` (ran / resumed / reused / failed /
-interrupted), `error`, `steps`, `steps_per_second`, `wall_time_s`, then per follower
+name), `seed`, `status` (ok / failed / interrupted / pending), `source` (ran / resumed / reused / failed /
+interrupted / pending), `error`, `steps`, `steps_per_second`, `wall_time_s`, then per follower
 `<id>.share_3x3`, `<id>.share_optimal_cell` (both over the run's trailing window, metrics.json
 `window` section) and `<id>.stabilisation_step` (empty = never), then the same three as
 `mean.*` over the followers (`mean.stabilisation_step` only if every follower stabilised) and
@@ -25,7 +25,7 @@ from typing import Any
 
 from formation.sweep.spec import Sweep, Trial
 from formation.sweep.stats import MeanCI, mean_ci
-from formation.sweep.trial import TrialOutcome
+from formation.sweep.trial import TrialOutcome, metrics_match, read_metrics
 
 FOLLOWER_METRICS = ("share_3x3", "share_optimal_cell", "stabilisation_step")
 """Per-follower columns of results.csv."""
@@ -48,13 +48,18 @@ def _mean(values: list) -> float | None:
 
 
 def trial_row(trial: Trial, outcome: TrialOutcome | None, metrics: Mapping[str, Any] | None) -> dict[str, Any]:
-    """One results.csv row (a dict; missing metrics leave the metric columns out)."""
-    source = outcome.source if outcome else "reused"
-    status = "ok" if (outcome is None or outcome.ok) and metrics is not None else (
-        "interrupted" if source == "interrupted" else "failed")
+    """One results.csv row. `outcome` None: not run by this invocation (reused if `metrics`, else pending)."""
+    if outcome is None:
+        source = "reused" if metrics is not None else "pending"
+    else:
+        source = outcome.source
+    if metrics is not None and (outcome is None or outcome.ok):
+        status = "ok"
+    else:
+        status = source if source in ("interrupted", "pending") else "failed"
     row: dict[str, Any] = {"trial": trial.name, "group": trial.group, **trial.overrides, "seed": trial.seed,
                            "status": status, "source": source, "error": outcome.error if outcome else None}
-    if metrics is None or status != "ok":
+    if status != "ok":
         return row
     row.update(steps=metrics["steps"], steps_per_second=metrics["steps_per_second"], wall_time_s=metrics["wall_time_s"])
     per = follower_metrics(metrics)
@@ -67,22 +72,12 @@ def trial_row(trial: Trial, outcome: TrialOutcome | None, metrics: Mapping[str, 
     return row
 
 
-def read_metrics(run_dir: Path) -> dict | None:
-    try:
-        return json.loads((run_dir / "metrics.json").read_text())
-    except (OSError, ValueError):
-        return None
-
-
 def collect_rows(sweep: Sweep, trials_dir: Path, outcomes: Mapping[str, TrialOutcome]) -> list[dict[str, Any]]:
     """Rows of every trial of `sweep` (metrics read from each run folder under `trials_dir`)."""
     rows = []
     for trial in sweep.trials:
-        outcome = outcomes.get(trial.name)
-        metrics = read_metrics(trials_dir / trial.name) if outcome is None or outcome.ok else None
-        if metrics is not None and metrics.get("scenario_digest") != trial.scenario.digest:
-            metrics = None
-        rows.append(trial_row(trial, outcome, metrics))
+        metrics = read_metrics(trials_dir / trial.name)
+        rows.append(trial_row(trial, outcomes.get(trial.name), metrics if metrics_match(metrics, trial.scenario) else None))
     return rows
 
 

@@ -32,6 +32,8 @@ def run_local(tasks: Sequence[TrialTask], *, workers: int, on_result: Callable[[
                     outcome = future.result()
                 except BrokenProcessPool as error:  # a worker died (killed, out of memory, crash)
                     outcome = TrialOutcome(futures[future].name, "failed", error=f"worker process died: {error}")
+                except Exception as error:  # noqa: BLE001 - e.g. an unpicklable result; fails only this trial
+                    outcome = TrialOutcome(futures[future].name, "failed", error=f"{type(error).__name__}: {error}")
                 outcomes.append(outcome)
                 on_result(outcome)
         except KeyboardInterrupt:

@@ -25,7 +25,7 @@ import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, StrictStr, ValidationError
@@ -46,7 +46,7 @@ class SweepFile(BaseModel):
     """Scenario file every trial starts from, relative to the sweep file."""
     seeds: list[StrictInt] = Field(min_length=1)
     """Seeds (run.seed) each grid combination runs with."""
-    grid: dict[StrictStr, list[Any]] = Field(default_factory=dict)
+    grid: dict[StrictStr, Annotated[list[Any], Field(min_length=1)]] = Field(default_factory=dict)
     """Dotted scenario key -> values; the trials are the full cross product (times the seeds)."""
     fixed: dict[StrictStr, Any] = Field(default_factory=dict, alias="set")
     """Dotted scenario key -> one value applied to every trial (YAML key `set`)."""

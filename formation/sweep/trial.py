@@ -5,7 +5,8 @@
 `error.txt` in the folder and into the returned `TrialOutcome`. A folder whose `metrics.json`
 belongs to the same resolved scenario (same digest) is finished and is reused untouched; a
 folder with a checkpoint of the same scenario continues from it (`Trainer.resume`), so an
-interrupted sweep picks up where it stopped; anything else in the folder is replaced.
+interrupted sweep picks up where it stopped (a `Trainer.train(n)` cut short leaves metrics.json of
+fewer steps than the scenario's: not finished); anything else in the folder is replaced.
 """
 
 from __future__ import annotations
@@ -58,14 +59,23 @@ class TrialOutcome:
         return self.source in ("ran", "resumed", "reused")
 
 
+def read_metrics(run_dir: str | Path) -> dict | None:
+    """metrics.json of a run folder (None if missing or unreadable)."""
+    try:
+        metrics = json.loads((Path(run_dir) / "metrics.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return metrics if isinstance(metrics, dict) else None
+
+
+def metrics_match(metrics: dict | None, scenario: Scenario) -> bool:
+    """True if `metrics` come from a complete run of exactly `scenario` (same digest, all steps)."""
+    return metrics is not None and metrics.get("scenario_digest") == scenario.digest and metrics.get("steps") == scenario.run.steps
+
+
 def is_finished(run_dir: str | Path, scenario: Scenario) -> bool:
     """True if `run_dir` holds a finished run (metrics.json) of exactly `scenario`."""
-    path = Path(run_dir) / "metrics.json"
-    try:
-        metrics = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return False
-    return isinstance(metrics, dict) and metrics.get("scenario_digest") == scenario.digest
+    return metrics_match(read_metrics(run_dir), scenario)
 
 
 def _resumable(run_dir: Path, scenario: Scenario) -> bool:
@@ -98,8 +108,11 @@ def run_trial(task: TrialTask) -> TrialOutcome:
             trainer.start()
         summary = trainer.train(progress=False)
     except Exception as error:  # noqa: BLE001 - a failing trial must not stop the sweep
-        run_dir.mkdir(parents=True, exist_ok=True)
-        (run_dir / ERROR_FILE).write_text(traceback.format_exc())
+        try:
+            run_dir.mkdir(parents=True, exist_ok=True)
+            (run_dir / ERROR_FILE).write_text(traceback.format_exc())
+        except OSError:
+            pass  # the folder itself is the problem; the outcome still carries the error
         return TrialOutcome(task.name, "failed", error=f"{type(error).__name__}: {error}", pid=pid)
     if not summary:  # Ctrl-C: the trainer wrote a checkpoint
         return TrialOutcome(task.name, "interrupted", pid=pid)
