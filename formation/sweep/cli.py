@@ -9,15 +9,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+# formation.cli imports this module only inside build_parser, so this import is not circular
+from formation.cli import UserError, _positive_int
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -40,7 +33,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from formation.cli import UserError
     from formation.sweep.aggregate import format_table
     from formation.sweep.ray_backend import RayMissingError
     from formation.sweep.runner import run_sweep

@@ -64,10 +64,11 @@ def run_sweep(
     plot: bool = True,
 ) -> SweepResult:
     """Run every unfinished trial of `sweep` into `out_dir`/trials and write results.csv, summary.png."""
-    out_dir = Path(out_dir)
+    out_dir = Path(out_dir).resolve()  # workers (Ray ones too) may run in another folder
     trials_dir = out_dir / "trials"
     trials_dir.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(sweep.path, out_dir / "sweep.yaml")
+    if not (out_dir / "sweep.yaml").exists() or not (out_dir / "sweep.yaml").samefile(sweep.path):
+        shutil.copyfile(sweep.path, out_dir / "sweep.yaml")
     outcomes: dict[str, TrialOutcome] = {}
     tasks = []
     for trial in sweep.trials:
