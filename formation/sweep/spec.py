@@ -13,7 +13,7 @@ set:                            # optional: one value for every trial
 dotted key against the `Scenario` schema (an unknown key is an error at its line) and resolves
 every trial's scenario up front, so a value the scenario rejects is reported with its line, the
 trial and the key before anything runs. Trial `i` of the cross product is
-`base.with_overrides({**set, **combination, "run.seed": seed})` (plus `--steps` as `run.steps`),
+`base.with_overrides({**set, **combination, "run.seed": seed})` (then `--steps` as `run.steps`),
 renamed `<base name>.<trial name>` so every trial has its own rerun recording id.
 """
 
@@ -85,6 +85,8 @@ class Sweep:
     """Dotted key -> values, in file order."""
     fixed: dict[str, Any]
     """The `set` section."""
+    steps: int | None
+    """`--steps`: run.steps of every trial, over `set` and `grid` (None = keep theirs)."""
     trials: tuple[Trial, ...] = field(repr=False)
     """Every trial: combinations in cross-product order, seeds innermost."""
 
@@ -185,17 +187,13 @@ def _check_keys(spec: SweepFile, root: yaml.Node, path: Path) -> list[str]:
     return errors
 
 
-def _blame(loc: tuple[Any, ...], combo: dict[str, Any], fixed: dict[str, Any]) -> str | None:
+def _blame(loc: tuple[Any, ...], overrides: dict[str, Any]) -> str | None:
     """The override key a scenario validation error at `loc` is about (None if none is)."""
     dotted = ".".join(str(part) for part in loc)
-    for key in (*combo, *fixed):
+    for key in overrides:
         if dotted == key or dotted.startswith(key + ".") or key.startswith(dotted + "."):
             return key
     return None
-
-
-def _resolve(base: Scenario, overrides: dict[str, Any]) -> Scenario:
-    return base.with_overrides(overrides)
 
 
 def load_sweep(path: str | Path, *, steps: int | None = None) -> Sweep:
@@ -206,41 +204,52 @@ def load_sweep(path: str | Path, *, steps: int | None = None) -> Sweep:
     errors = _check_keys(spec, root, path)
     if errors:
         raise ConfigError("\n".join(errors))
-    base_path = (path.parent / spec.base).resolve() if not Path(spec.base).is_absolute() else Path(spec.base)
+    base_path = (path.parent / spec.base).resolve()  # an absolute base stays as it is
     if not base_path.is_file():
         raise ConfigError(f"{_where(root, path, ('base',))}: base: no such scenario file {base_path}")
     base = load_scenario(base_path)
     keys = list(spec.grid)
     combos = [dict(zip(keys, values)) for values in itertools.product(*spec.grid.values())]
     fixed = dict(spec.fixed)
-    if steps is not None:
-        fixed["run.steps"] = steps
+    forced = {} if steps is None else {"run.steps": steps}  # --steps wins over set and grid
     seeds = tuple(spec.seeds)
     names = trial_names(combos, seeds)
     trials, errors = [], []
     for k, combo in enumerate(combos):
-        first = names[k * len(seeds)]
         try:
-            _resolve(base, {**fixed, **combo})
+            base.with_overrides({**fixed, **combo, **forced})
         except ValidationError as error:
-            for item in error.errors():
-                key = _blame(tuple(item["loc"]), combo, fixed)
-                if key in combo:
-                    where = _where(root, path, ("grid", key, spec.grid[key].index(combo[key])))
-                elif key is not None and key in spec.fixed:
-                    where = _where(root, path, ("set", key))
-                else:
-                    where = f"{path}:1:1"
-                field_name = ".".join(str(part) for part in item["loc"])
-                label = f"{key} = {combo.get(key, fixed.get(key))!r}" if key else "overrides"
-                errors.append(f"{where}: trial {first.rsplit('_seed=', 1)[0]}: {label}: {field_name}: "
-                              f"{item['msg'].removeprefix('Value error, ')}")
+            group = names[k * len(seeds)].rsplit("_seed=", 1)[0]
+            errors.extend(_trial_errors(error, group, combo, spec, forced, root, path))
             continue
         for j, seed in enumerate(seeds):
             name = names[k * len(seeds) + j]
-            scenario = _resolve(base, {**fixed, **combo, "run.seed": seed, "name": f"{base.name}.{name}"})
-            trials.append(Trial(name=name, overrides=combo, seed=seed, scenario=scenario))
+            overrides = {**fixed, **combo, **forced, "run.seed": seed, "name": f"{base.name}.{name}"}
+            trials.append(Trial(name=name, overrides=combo, seed=seed, scenario=base.with_overrides(overrides)))
     if errors:
         raise ConfigError("\n".join(dict.fromkeys(errors)))
     grid = {key: tuple(values) for key, values in spec.grid.items()}
-    return Sweep(path=path, base_path=base_path, seeds=seeds, grid=grid, fixed=fixed, trials=tuple(trials))
+    return Sweep(path=path, base_path=base_path, seeds=seeds, grid=grid, fixed=fixed, steps=steps, trials=tuple(trials))
+
+
+def _trial_errors(
+    error: ValidationError, group: str, combo: dict[str, Any], spec: SweepFile, forced: dict[str, Any],
+    root: yaml.Node, path: Path,
+) -> list[str]:
+    """One `file:line:col: trial T: key = value: field: message` line per scenario error of a combination."""
+    lines = []
+    values = {**combo, **spec.fixed, **forced}  # grid keys first: a cross-field error blames the swept one
+    for item in error.errors():
+        key = _blame(tuple(item["loc"]), values)
+        if key in forced:
+            where = f"--steps {forced[key]}"
+        elif key in combo:
+            where = _where(root, path, ("grid", key, spec.grid[key].index(combo[key])))
+        elif key in spec.fixed:
+            where = _where(root, path, ("set", key))
+        else:
+            where = f"{path}:1:1"
+        field_name = ".".join(str(part) for part in item["loc"])
+        label = f"{key} = {values[key]!r}" if key else "overrides"
+        lines.append(f"{where}: trial {group}: {label}: {field_name}: {item['msg'].removeprefix('Value error, ')}")
+    return lines

@@ -173,3 +173,12 @@ def test_every_sweep_file_in_scenarios_loads():
     for path in paths:
         sweep = load_sweep(path)
         assert len(sweep.trials) == len(sweep.seeds) * math.prod(len(values) for values in sweep.grid.values())
+
+
+def test_steps_override_wins_over_grid_and_set(tmp_path):
+    path = write(tmp_path, f"base: {QUICK}\nseeds: [0]\ngrid:\n  run.steps: [100, 200]\nset:\n  run.window: 50\n")
+    assert [t.scenario.run.steps for t in load_sweep(path).trials] == [100, 200]
+    sweep = load_sweep(path, steps=30)
+    assert sweep.steps == 30 and sweep.fixed == {"run.window": 50}
+    assert [t.scenario.run.steps for t in sweep.trials] == [30, 30]
+    assert [t.name for t in sweep.trials] == ["steps=100_seed=0", "steps=200_seed=0"]
