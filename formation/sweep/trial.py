@@ -19,7 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from formation.scenario import Scenario
+from formation.scenario import Scenario, load_scenario
+from formation.yamlconfig import ConfigError
 
 ERROR_FILE = "error.txt"
 """Traceback of a failed trial, in its run folder."""
@@ -79,9 +80,6 @@ def is_finished(run_dir: str | Path, scenario: Scenario) -> bool:
 
 
 def _resumable(run_dir: Path, scenario: Scenario) -> bool:
-    from formation.scenario import load_scenario
-    from formation.yamlconfig import ConfigError
-
     if not (run_dir / "checkpoint" / "state.json").is_file():
         return False
     try:
@@ -97,11 +95,15 @@ def run_trial(task: TrialTask) -> TrialOutcome:
     if is_finished(run_dir, task.scenario):
         return TrialOutcome(task.name, "reused", pid=pid)
     try:
-        from formation.run import Trainer
+        from formation.run import RunFolderError, Trainer  # lazy: the driver never trains
 
+        trainer = None
         if _resumable(run_dir, task.scenario):
-            trainer, source = Trainer.resume(run_dir, record=task.record), "resumed"
-        else:
+            try:
+                trainer, source = Trainer.resume(run_dir, record=task.record), "resumed"
+            except RunFolderError:  # a damaged checkpoint: start over
+                trainer = None
+        if trainer is None:
             if run_dir.exists():
                 shutil.rmtree(run_dir)
             trainer, source = Trainer(task.scenario, run_dir, record=task.record), "ran"

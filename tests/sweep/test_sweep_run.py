@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -54,7 +55,7 @@ def test_local_sweep_writes_one_run_folder_per_trial(local):
     sweep, result = local
     assert [t.name for t in sweep.trials] == ["lam=0.0_seed=0", "lam=0.0_seed=1", "lam=0.8_seed=0", "lam=0.8_seed=1"]
     assert {o.source for o in result.outcomes.values()} == {"ran"} and not result.failed
-    assert len({o.pid for o in result.outcomes.values()}) >= 1 and all(o.pid > 0 for o in result.outcomes.values())
+    assert all(o.pid not in (0, os.getpid()) for o in result.outcomes.values())  # ran in worker processes
     for trial in sweep.trials:
         run_dir = result.out_dir / "trials" / trial.name
         for name in ("scenario.yaml", "metrics.json", "curves.npz", "weights/follower_1.npz", "heatmaps.png"):
@@ -160,7 +161,12 @@ def test_an_interrupted_trial_continues_from_its_checkpoint(tmp_path):
     cut.start()
     cut.train(250, progress=False)  # checkpoints at 100 and 200; leaves metrics.json of 250 steps
     assert metrics_of(tmp_path / "cut")["steps"] == 250
+    shutil.copytree(tmp_path / "cut", tmp_path / "damaged")
     resumed = run_trial(TrialTask("cut", scenario, str(tmp_path / "cut"), record=False))
     assert resumed.source == "resumed"
     assert metrics_of(tmp_path / "cut") == metrics_of(tmp_path / "straight")
     assert run_trial(TrialTask("cut", scenario, str(tmp_path / "cut"), record=False)).source == "reused"
+
+    (tmp_path / "damaged" / "checkpoint" / "arrays.npz").write_bytes(b"not an npz")  # start over instead
+    assert run_trial(TrialTask("damaged", scenario, str(tmp_path / "damaged"), record=False)).source == "ran"
+    assert metrics_of(tmp_path / "damaged") == metrics_of(tmp_path / "straight")
