@@ -43,11 +43,14 @@ def _errorbar(ax, xs: list[float], cis: list[MeanCI], scale: float, color: str) 
 def summary_figure(sweep: Sweep, summaries: list[GroupSummary]) -> Figure:
     xs, labels, xlabel = x_positions(sweep, summaries)
     figure = Figure(figsize=(9, 3.8), layout="constrained")
-    share_ax, stable_ax = figure.subplots(1, 2)
+    share_ax, stable_ax = figure.subplots(1, 2, sharex=True)  # the x range holds even with nothing stabilised
     _errorbar(share_ax, xs, [s.share_3x3 for s in summaries], 100, "tab:blue")
     share_ax.set_ylabel("3x3 share over the window (%)")
     _errorbar(stable_ax, xs, [s.stabilisation_step for s in summaries], 1, "tab:green")
     stable_ax.set_ylabel("stabilisation step")
+    if not any(s.stabilisation_step.n for s in summaries):
+        stable_ax.text(0.5, 0.5, "no seed stabilised\n(3x3 share over run.stabilisation_window\nnever stayed >= 95 %)",
+                       transform=stable_ax.transAxes, ha="center", va="center", color="0.4")
     for x, s in zip(xs, summaries):
         stable_ax.annotate(f"{s.stabilisation_step.n}/{s.ok}", (x, 0), xycoords=("data", "axes fraction"),
                            xytext=(0, 3), textcoords="offset points", ha="center", fontsize=8, color="0.4")
@@ -55,6 +58,7 @@ def summary_figure(sweep: Sweep, summaries: list[GroupSummary]) -> Figure:
         ax.set_xticks(xs, labels, rotation=0 if len(labels) < 6 else 45)
         ax.set_xlabel(xlabel)
         ax.grid(alpha=0.3)
+        ax.margins(x=0.08)
     seeds = len(sweep.seeds)
     figure.suptitle(f"{sweep.name}: mean over followers, 95 % t-interval over {seeds} seed{'s' * (seeds != 1)}"
                     " (stabilised seeds / finished below)", fontsize=10)

@@ -94,3 +94,14 @@ def test_x_positions_for_non_numeric_grids(tmp_path):
     summaries = summarise(sweep, rows)
     assert x_positions(sweep, summaries) == ([0.0, 1.0], ["source=sensors", "source=absolute"], "combination")
     assert "-" in format_table(summaries).splitlines()[1]
+
+
+def test_plot_keeps_its_x_range_when_nothing_stabilised(sweep):
+    from formation.sweep.plot import summary_figure
+
+    rows = [trial_row(t, TrialOutcome(t.name, "ran"), fake_metrics([0.4], [0.1], [None])) for t in sweep.trials]
+    summaries = summarise(sweep, rows)
+    share_ax, stable_ax = summary_figure(sweep, summaries).axes
+    assert stable_ax.get_xlim() == share_ax.get_xlim() and share_ax.get_xlim()[0] < 0.0 < 0.8 < share_ax.get_xlim()[1]
+    assert any("no seed stabilised" in text.get_text() for text in stable_ax.texts)
+    assert [text.get_text() for text in stable_ax.texts if "/" in text.get_text()] == ["0/3", "0/3"]
