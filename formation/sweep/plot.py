@@ -2,7 +2,7 @@
 
 The sweep's one matplotlib module besides formation/report.py (imported lazily by the runner).
 Two panels: the windowed 3x3 share and the stabilisation step, each the mean over followers;
-error bars are the t-based 95 % intervals of formation.sweep.stats. With a single numeric grid
+error bars are the t-based 95 % intervals of formation.sweep.stats. With a single numeric (finite) grid
 key the x axis is that key's value, otherwise one evenly spaced tick per combination.
 """
 
@@ -25,7 +25,9 @@ DPI = 150
 def x_positions(sweep: Sweep, summaries: list[GroupSummary]) -> tuple[list[float], list[str], str]:
     """x values, tick labels and axis label for the combinations."""
     keys = list(sweep.grid)
-    if len(keys) == 1 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in sweep.grid[keys[0]]):
+    numeric = len(keys) == 1 and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in sweep.grid[keys[0]])
+    if numeric:
         values = [float(s.overrides[keys[0]]) for s in summaries]
         return values, [f"{v:g}" for v in values], keys[0]
     return [float(i) for i in range(len(summaries))], [s.group for s in summaries], "combination"
@@ -54,11 +56,13 @@ def summary_figure(sweep: Sweep, summaries: list[GroupSummary]) -> Figure:
     for x, s in zip(xs, summaries):
         stable_ax.annotate(f"{s.stabilisation_step.n}/{s.ok}", (x, 0), xycoords=("data", "axes fraction"),
                            xytext=(0, 3), textcoords="offset points", ha="center", fontsize=8, color="0.4")
+    span = max(xs) - min(xs)
+    pad = 0.08 * span if span > 0 else 0.5
+    share_ax.set_xlim(min(xs) - pad, max(xs) + pad)  # every combination, even those with no finished seed
     for ax in (share_ax, stable_ax):
         ax.set_xticks(xs, labels, rotation=0 if len(labels) < 6 else 45)
         ax.set_xlabel(xlabel)
         ax.grid(alpha=0.3)
-        ax.margins(x=0.08)
     seeds = len(sweep.seeds)
     figure.suptitle(f"{sweep.name}: mean over followers, 95 % t-interval over {seeds} seed{'s' * (seeds != 1)}"
                     " (stabilised seeds / finished below)", fontsize=10)

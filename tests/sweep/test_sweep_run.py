@@ -104,22 +104,16 @@ def test_rerun_skips_finished_trials(local, tmp_path):
     assert {t.name: (out / "trials" / t.name / "metrics.json").stat().st_mtime_ns for t in sweep.trials} == stamps
     assert [row["status"] for row in again.rows] == ["ok"] * 4
 
-    # a trial whose folder belongs to another scenario (here: its metrics.json removed) runs again, alone
+    # a folder of another scenario (other digest) and one without metrics.json run again; the rest stay
+    tampered = out / "trials" / "lam=0.0_seed=1" / "metrics.json"
+    tampered.write_text(json.dumps({**json.loads(tampered.read_text()), "scenario_digest": "0" * 64}))
     (out / "trials" / "lam=0.8_seed=1" / "metrics.json").unlink()
-    third = run_sweep(sweep, out, workers=2, progress=False)
+    third = run_sweep(sweep, out, workers=2, progress=False, plot=False)
     assert {name: o.source for name, o in third.outcomes.items()} == {
-        "lam=0.0_seed=0": "reused", "lam=0.0_seed=1": "reused", "lam=0.8_seed=0": "reused", "lam=0.8_seed=1": "ran"}
-    assert metrics_of(out / "trials" / "lam=0.8_seed=1") == metrics_of(result.out_dir / "trials" / "lam=0.8_seed=1")
-
-
-def test_changing_the_sweep_reruns_the_changed_trials(local, tmp_path):
-    sweep, result = local
-    out = tmp_path / "out"
-    shutil.copytree(result.out_dir, out)
-    longer = load_sweep(sweep.path, steps=200)  # same names, other scenarios
-    rerun = run_sweep(longer, out, workers=2, progress=False, plot=False)
-    assert {o.source for o in rerun.outcomes.values()} == {"ran"}
-    assert all(metrics_of(out / "trials" / t.name)["steps"] == 200 for t in longer.trials)
+        "lam=0.0_seed=0": "reused", "lam=0.0_seed=1": "ran", "lam=0.8_seed=0": "reused", "lam=0.8_seed=1": "ran"}
+    for name in ("lam=0.0_seed=1", "lam=0.8_seed=1"):
+        assert metrics_of(out / "trials" / name) == metrics_of(result.out_dir / "trials" / name)
+    assert (out / "trials" / "lam=0.0_seed=0" / "metrics.json").stat().st_mtime_ns == stamps["lam=0.0_seed=0"]
 
 
 def test_ray_backend_gives_identical_metrics(local, tmp_path):
