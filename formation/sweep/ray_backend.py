@@ -1,6 +1,6 @@
 """Ray backend: one Ray task per trial (the only module that imports ray, and only when used).
 
-`ray.init(address=ADDR)` joins an existing cluster; without an address a local instance with
+`ray.init(address=ADDR)` joins an existing cluster; without an address a new local instance (`address="local"`) with
 `num_cpus = workers` starts and is shut down afterwards. Every node must have formation installed
 and see the output folder at the same path (the workers write the run folders). Ray 2.60 facts
 (notes/ecosystem.md §3): token auth and usage stats are turned off unless the caller set the
@@ -43,7 +43,8 @@ def run_ray(
         if address:
             ray.init(address=address, log_to_driver=False)
         else:
-            ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=False)
+            # "local": always a new instance, never a cluster that `ray start` left on this machine
+            ray.init(address="local", num_cpus=max(1, workers), include_dashboard=False, log_to_driver=False)
     outcomes: list[TrialOutcome] = []
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(run_trial)
