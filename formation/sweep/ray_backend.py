@@ -1,7 +1,7 @@
 """Ray backend: one Ray task per trial (the only module that imports ray, and only when used).
 
-`ray.init(address=ADDR)` joins an existing cluster; without an address a new local instance (`address="local"`) with
-`num_cpus = workers` starts and is shut down afterwards. Every node must have formation installed
+`ray.init(address=ADDR)` joins an existing cluster; without an address a new local instance
+(`address="local"`) with `num_cpus = workers` starts and is shut down afterwards. Every node must have formation installed
 and see the output folder at the same path (the workers write the run folders). Ray 2.60 facts
 (notes/ecosystem.md §3): token auth and usage stats are turned off unless the caller set the
 variables; `ray[rllib]` pins an old gymnasium, so the extra is plain `ray`.
