@@ -96,14 +96,6 @@ def test_x_positions_for_non_numeric_grids(tmp_path):
     assert "-" in format_table(summaries).splitlines()[1]
 
 
-def test_x_positions_are_categorical_when_a_value_is_infinite(tmp_path):
-    path = tmp_path / "sweep.yaml"
-    path.write_text(f"base: {QUICK}\nseeds: [0]\ngrid:\n  reward.distance: [1.0, .inf]\n")
-    sweep = load_sweep(path)
-    summaries = summarise(sweep, [trial_row(t, TrialOutcome(t.name, "failed"), None) for t in sweep.trials])
-    assert x_positions(sweep, summaries) == ([0.0, 1.0], ["distance=1.0", "distance=inf"], "combination")
-
-
 def test_plot_keeps_its_x_range_when_nothing_stabilised(sweep):
     from formation.sweep.plot import summary_figure
 

@@ -41,13 +41,15 @@ def test_missing_ray_names_the_extra(tmp_path, capsys, monkeypatch):
 def test_sweep_prints_the_table_and_exits_1_when_a_trial_failed(tmp_path, capsys):
     (tmp_path / "tiny.yaml").write_text(BASE)
     path = tmp_path / "sweep.yaml"
-    path.write_text("base: tiny.yaml\nseeds: [5]\ngrid:\n  reward.angle: [0.5, .inf]\n")
+    path.write_text("base: tiny.yaml\nseeds: [5]\ngrid:\n  reward.angle: [0.5, 2.0]\n")
     out = tmp_path / "out"
+    (out / "trials").mkdir(parents=True)
+    (out / "trials" / "angle=2.0_seed=5").write_text("a file where the trial folder should go")  # the trial fails
     code = main(["sweep", str(path), "--workers", "2", "--steps", "100", "--out", str(out), "--no-progress"])
     text = capsys.readouterr().out
     assert code == 1
     assert text.startswith(f"2 trials (2 combinations x 1 seeds) -> {out}")
-    assert "angle=0.5    1/1" in text and "angle=inf    0/1" in text
-    assert "failed: angle=inf_seed=5: ValueError" in text and str(out / "trials" / "angle=inf_seed=5" / "error.txt") in text
+    assert "angle=0.5    1/1" in text and "angle=2.0    0/1" in text
+    assert "failed: angle=2.0_seed=5: NotADirectoryError" in text
     assert f"results: {out / 'results.csv'}" in text and f"plot:    {out / 'summary.png'}" in text
     assert (out / "trials" / "angle=0.5_seed=5" / "metrics.json").is_file()

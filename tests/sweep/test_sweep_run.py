@@ -128,21 +128,21 @@ def test_ray_backend_gives_identical_metrics(local, tmp_path):
 
 
 def test_a_failing_trial_is_recorded_and_the_others_finish(tmp_path):
-    # an infinite reward weight passes the scenario schema but makes metrics.json non-JSON: the trial raises
-    sweep = load_sweep(make_sweep(tmp_path / "spec", "  reward.distance: [1.0, .inf]\n", seeds="[0]"))
+    # a file stands where one trial's folder should go: that trial raises, the other one runs
+    sweep = load_sweep(make_sweep(tmp_path / "spec", "  reward.distance: [1.0, 2.0]\n", seeds="[0]"))
+    (tmp_path / "out" / "trials").mkdir(parents=True)
+    (tmp_path / "out" / "trials" / "distance=2.0_seed=0").write_text("not a folder")
     result = run_sweep(sweep, tmp_path / "out", workers=2, progress=False)
-    assert result.failed == ["distance=inf_seed=0"]
-    bad = result.outcomes["distance=inf_seed=0"]
-    assert bad.source == "failed" and bad.error.startswith("ValueError: Out of range float values")
-    traceback = (tmp_path / "out" / "trials" / "distance=inf_seed=0" / ERROR_FILE).read_text()
-    assert traceback.startswith("Traceback") and "ValueError" in traceback
+    assert result.failed == ["distance=2.0_seed=0"]
+    bad = result.outcomes["distance=2.0_seed=0"]
+    assert bad.source == "failed" and bad.error.startswith("NotADirectoryError")
     assert result.outcomes["distance=1.0_seed=0"].source == "ran"
     with result.csv_path.open(newline="") as handle:
         rows = {row["trial"]: row for row in csv.DictReader(handle)}
-    assert rows["distance=inf_seed=0"]["status"] == "failed" and rows["distance=inf_seed=0"]["error"] == bad.error
-    assert rows["distance=inf_seed=0"]["mean.share_3x3"] == ""
+    assert rows["distance=2.0_seed=0"]["status"] == "failed" and rows["distance=2.0_seed=0"]["error"] == bad.error
+    assert rows["distance=2.0_seed=0"]["mean.share_3x3"] == ""
     assert rows["distance=1.0_seed=0"]["status"] == "ok" and rows["distance=1.0_seed=0"]["error"] == ""
-    assert [(s.group, s.ok, s.trials) for s in result.summaries] == [("distance=1.0", 1, 1), ("distance=inf", 0, 1)]
+    assert [(s.group, s.ok, s.trials) for s in result.summaries] == [("distance=1.0", 1, 1), ("distance=2.0", 0, 1)]
 
 
 def test_an_interrupted_trial_continues_from_its_checkpoint(tmp_path):
