@@ -21,6 +21,14 @@ from formation.sensors.noise import NoiseConfig, apply_noise
 from formation.sensors.proximity import scan
 
 
+def _pairs(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """A new (n, 2) array with the two (n,) arrays as columns (cheaper than numpy.column_stack)."""
+    out = np.empty((first.shape[0], 2))
+    out[:, 0] = first
+    out[:, 1] = second
+    return out
+
+
 def make_track(scenario: Scenario) -> Track:
     """The scenario's track (a small explicit map from YAML names, CONVENTIONS §7)."""
     track = scenario.world.track
@@ -138,6 +146,12 @@ class FormationEnv(ParallelEnv):
         self._obs_spaces = {agent: self._obs_space for agent in self.possible_agents}
         self._act_spaces = {agent: self._act_space for agent in self.possible_agents}
         self._actions = np.zeros((self.n_followers + 1, 2))
+        self._follower_actions = np.zeros((self.n_followers, 2))
+        self._no_collisions = np.zeros(self.n_followers, bool)
+        self._no_collisions.flags.writeable = False
+        self._reach = 2 * epuck.BODY_RADIUS_M + self.range_m
+        self._absolute_state = sc.state.source == "absolute"
+        self._line_width = sc.world.track.line_width
         self._rng = np.random.default_rng()
         self.world: World | None = None
 
@@ -171,39 +185,14 @@ class FormationEnv(ParallelEnv):
 
     # ------------------------------------------------------------------ step
     def step(self, actions: dict[str, np.ndarray]):
-        world = self.world
-        if world is None:
+        if self.world is None:
             raise RuntimeError("call reset() before step()")
-        # 1. every agent's command (missing agents stop), and the leader's line-following command
-        commands = self._actions
-        for i, agent in enumerate(self.possible_agents, start=1):
+        # every agent's command as one (N, 2) array (missing agents stop), then the shared array step
+        followers = self._follower_actions
+        for i, agent in enumerate(self.possible_agents):
             action = actions.get(agent)
-            commands[i] = (0.0, 0.0) if action is None else action
-        np.clip(commands, -1.0, 1.0, out=commands)
-        commands *= epuck.MAX_WHEEL_SPEED_M_S
-        poses = world.poses()
-        commands[0] = self.leader.command(floor_readings(self.track, poses[:1], line_width=self.scenario.world.track.line_width)[0], self._rng)
-        world.set_wheel_speeds(commands)
-        # 2. physics on a fixed tick
-        contacts = world.step()
-        # 3. sense
-        poses = world.poses()
-        self._sense(poses)
-        # 4. lost, collisions, re-placement, reward
-        self._unseen = np.where(self.lost, self._unseen + 1, 0)
-        self.declared_lost = self._unseen >= self.lost_after_steps
-        self.collided = self._blame(contacts)
-        self.episode_end = self.declared_lost | self.collided
-        truth = self.true_errors
-        self.reward = follower_reward(
-            truth[:, 0], truth[:, 1], self._coder.indices(truth) == self._optimal_state, self.declared_lost, self.collided,
-            w_cell=self.scenario.reward.optimal_cell, w_distance=self.scenario.reward.distance, w_angle=self.scenario.reward.angle,
-            w_lost=self.scenario.reward.lost, w_collision=self.scenario.reward.collision,
-            distance_range=self.distance_range, angle_range=self.angle_range,
-        )
-        if self.episode_end.any():
-            self._replace(np.flatnonzero(self.episode_end))
-        self.cycles += 1
+            followers[i] = (0.0, 0.0) if action is None else action
+        self.step_arrays(followers)
         truncate = self.max_cycles is not None and self.cycles >= self.max_cycles
         observations = self._observations()
         rewards = {agent: float(self.reward[i]) for i, agent in enumerate(self.agents)}
@@ -214,28 +203,76 @@ class FormationEnv(ParallelEnv):
             self.agents = []
         return observations, rewards, terminations, truncations, infos
 
+    def step_arrays(self, actions: np.ndarray) -> None:
+        """The array fast path of `step` (which calls it): one control period, no dicts built.
+
+        `actions` is (n_followers, 2): row i is follower_{i+1}'s (left, right) wheel speed as a
+        fraction of the maximum (clipped to [-1, 1]). The results are left in the attributes
+        `reward`, `episode_end`, `declared_lost`, `collided`, `state`, `state_index`,
+        `true_errors`, `true_index`, `in_band`, `readings`, `poses`. `step` builds its PettingZoo
+        dicts from exactly these, so both paths are the same code.
+        """
+        world = self.world
+        if world is None:
+            raise RuntimeError("call reset() before step()")
+        # 1. every follower's command, and the leader's line-following command
+        commands = self._actions
+        np.clip(actions, -1.0, 1.0, out=commands[1:])
+        commands[1:] *= epuck.MAX_WHEEL_SPEED_M_S
+        commands[0] = self.leader.command(floor_readings(self.track, self.poses[:1], line_width=self._line_width)[0], self._rng)
+        world.set_wheel_speeds(commands)
+        # 2. physics on a fixed tick
+        contacts = world.step()
+        # 3. sense
+        self._sense(world.poses())
+        # 4. lost, collisions, re-placement, reward
+        unseen = self._unseen
+        unseen += 1
+        unseen[~self.lost] = 0
+        self.declared_lost = unseen >= self.lost_after_steps
+        self.collided = self._blame(contacts) if contacts.any else self._no_collisions
+        self.episode_end = self.declared_lost | self.collided
+        truth = self.true_errors
+        weights = self.scenario.reward
+        self.reward = follower_reward(
+            truth[:, 0], truth[:, 1], np.equal(self.true_index, self._optimal_state), self.declared_lost, self.collided,
+            w_cell=weights.optimal_cell, w_distance=weights.distance, w_angle=weights.angle,
+            w_lost=weights.lost, w_collision=weights.collision,
+            distance_range=self.distance_range, angle_range=self.angle_range,
+        )
+        if self.episode_end.any():
+            self._replace(np.flatnonzero(self.episode_end))
+        self.cycles += 1
+
     # ------------------------------------------------------------------ pieces
     def _sense(self, poses: np.ndarray) -> None:
-        """IR scan of all robots, both error measures, and the learner's state."""
+        """IR scan of all robots, both error measures, and the learner's state (with its grid index)."""
         self.poses = poses
         distances = scan(poses, self.world.walls, range_m=self.range_m, aperture_rad=self.aperture_rad)
         if self.noise_config.enabled:
             distances = apply_noise(distances, self.noise_config, self._rng, range_m=self.range_m)
         self.readings = distances
-        self.true_errors = np.column_stack(absolute_errors(poses, self.optimal_distance))
+        true_d, true_a = absolute_errors(poses, self.optimal_distance)
+        self.true_errors = truth = _pairs(true_d, true_a)
         est_d, est_a, lost = estimate_from_readings(
             distances[1:], body_radius=epuck.BODY_RADIUS_M, range_m=self.range_m, optimal_distance=self.optimal_distance
         )
-        self.estimated_errors = np.column_stack([est_d, est_a])
+        self.estimated_errors = _pairs(est_d, est_a)
         self.sensed = ~lost
-        distance = self.true_errors[:, 0] + self.optimal_distance
+        distance = true_d + self.optimal_distance
         # ground truth: the predecessor is within reach of a front cone (ps2/ps5 edges at ±(90° + aperture/2))
-        self.lost = (distance > 2 * epuck.BODY_RADIUS_M + self.range_m) | (np.abs(self.true_errors[:, 1]) > self._field_of_view)
-        if self.scenario.state.source == "absolute":
-            self.state = self.true_errors
+        self.lost = (distance > self._reach) | (np.abs(true_a) > self._field_of_view)
+        index = self._coder.index
+        self.true_index = [index(d, a) for d, a in truth.tolist()]
+        if self._absolute_state:
+            self.state = truth
+            self.state_index = self.true_index
         else:
-            self._last_angle = np.where(lost, self._last_angle, est_a)  # `lost` here: the IR sees nothing
-            self.state = np.where(lost[:, None], np.column_stack([np.full(len(lost), self.distance_range), self._last_angle]), self.estimated_errors)
+            last_angle = self._last_angle = np.where(lost, self._last_angle, est_a)  # `lost` here: the IR sees nothing
+            self.state = state = self.estimated_errors.copy()
+            state[lost, 0] = self.distance_range
+            state[lost, 1] = last_angle[lost]
+            self.state_index = [index(d, a) for d, a in state.tolist()]
         self.in_band = (distance >= self.band[0]) & (distance <= self.band[1])
 
     def _blame(self, contacts) -> np.ndarray:

@@ -164,7 +164,52 @@ def scan(
     Returns:
         (R, K) float64 distances in m from each sensor to the nearest sensed point, ``inf`` where
         nothing is inside the cone. A sensor whose apex lies inside another robot reads 0.
+
+    Thin walls that no robot centre comes within ``body_radius + range_m`` of (a bounding-box test)
+    are skipped: they could only give readings beyond the range. The result is bit for bit the
+    one of ``_scan(..., cull=False)``, which evaluates every wall (tests/perf checks this).
     """
+    return _scan(poses, walls, body_radius, bearings, range_m, aperture_rad, wall_radius, True)
+
+
+def _near_walls(poses: np.ndarray, boxes: tuple[tuple[float, float, float, float], ...]) -> list[int] | None:
+    """Indices of the walls whose grown bounding box holds a robot centre, or None for all walls.
+
+    Plain Python floats: for a few robots and walls this is several times cheaper than numpy.
+    """
+    points = poses[:, 0:2].tolist()
+    near = [
+        w for w, (lo_x, lo_y, hi_x, hi_y) in enumerate(boxes)
+        if any(lo_x <= x <= hi_x and lo_y <= y <= hi_y for x, y in points)
+    ]
+    return None if len(near) == len(boxes) else near
+
+
+@lru_cache(maxsize=16)
+def _wall_boxes(raw: bytes, reach: float) -> tuple[tuple[float, float, float, float], ...]:
+    """Bounding boxes (min x, min y, max x, max y) of the walls grown by ``reach`` (cached)."""
+    walls = np.frombuffer(raw, dtype=np.float64).reshape(-1, 4).tolist()
+    return tuple(
+        (min(x0, x1) - reach, min(y0, y1) - reach, max(x0, x1) + reach, max(y0, y1) + reach)
+        for x0, y0, x1, y1 in walls
+    )
+
+
+_CULL_MARGIN_M = 1e-9
+"""Extra reach of the wall culling test, far above the rounding error of the distances."""
+
+
+def _scan(
+    poses: np.ndarray,
+    walls: np.ndarray,
+    body_radius: float,
+    bearings: Sequence[float] | np.ndarray,
+    range_m: float,
+    aperture_rad: float,
+    wall_radius: float,
+    cull: bool,
+) -> np.ndarray:
+    """`scan`; ``cull=False`` evaluates every wall (the plain reference of the culled pass)."""
     poses = np.asarray(poses, dtype=np.float64)
     walls = np.ascontiguousarray(walls, dtype=np.float64)
     bad_walls = walls.size and (walls.ndim != 2 or walls.shape[1] != 4)
@@ -181,7 +226,12 @@ def scan(
     axes = np.exp(1j * poses[:, 2])[:, None] * units  # (R, K) unit sensor axes
     origins = (centres[:, None] + body_radius * axes).ravel()  # sensor apexes, sensor s = r * K + k
     axes_conj = axes.conjugate().ravel()
-    caps, starts, edges, neg_edges, foot_factor = _wall_terms(walls.tobytes(), wall_radius)
+    raw = walls.tobytes()
+    caps, starts, edges, neg_edges, foot_factor = _wall_terms(raw, wall_radius)
+    if cull and starts.size and wall_radius == 0.0:
+        near = _near_walls(poses, _wall_boxes(raw, body_radius + range_m + _CULL_MARGIN_M))
+        if near is not None:
+            starts, edges, neg_edges, foot_factor = starts[near], edges[near], neg_edges[near], foot_factor[near]
 
     with np.errstate(invalid="ignore", divide="ignore"):
         if caps.size:
