@@ -81,8 +81,8 @@ class Trainer:
 
     def _begin(self) -> None:
         env = self.env
-        self.state_index = self.profile.state_coder().indices(env.state)
-        self.true_index = self.profile.state_coder().indices(env.true_errors)
+        self.state_index = env.state_index
+        self.true_index = env.true_index
         if self.record:
             from formation.recording import Recorder
 
@@ -94,35 +94,50 @@ class Trainer:
             )
             self.recorder.log_static_world(env.track.polyline(256), env.world.walls, self.scenario.world.arena_side / 2)
 
-    def train(self, steps: int | None = None, *, progress: bool = True) -> dict:
-        """Run until `steps` total env steps (default: the scenario's); returns metrics.json content."""
+    def train(self, steps: int | None = None, *, progress: bool = True, fast: bool = True) -> dict:
+        """Run until `steps` total env steps (default: the scenario's); returns metrics.json content.
+
+        `fast` (default) steps the env through its array path `env.step_arrays` and the agents
+        through `act_index` / `learn_index`; `fast=False` goes through the PettingZoo
+        `env.step(actions_dict)` and `GQAgent.act` / `learn`. Both give identical runs
+        (tests/perf/test_fast_paths.py).
+        """
         total = self.scenario.run.steps if steps is None else steps
         run = self.scenario.run
         env, agents, rng, metrics = self.env, list(self.agents.values()), self.rng, self.metrics
         ids = env.possible_agents
         actions_norm = np.array([self.profile.wheel_speeds(a) for a in range(self.profile.n_actions)]) / self.profile.max_wheel_speed_m_s
-        coder = self.profile.state_coder()
         interrupted = _Interrupt()
         bar = _progress(total, self.step_count, enabled=progress)
         chosen = [0] * len(agents)
+        ties: list[list[int]] = [[] for _ in agents]
+        pairs = list(enumerate(agents))
         started = time.perf_counter() - self.wall_time_s
         try:
             with interrupted:
                 while self.step_count < total:
                     states = self.state_index
-                    for i, agent in enumerate(agents):
-                        chosen[i] = agent.act(int(states[i]), rng)
-                    _, rewards, _, _, infos = env.step({agent_id: actions_norm[chosen[i]] for i, agent_id in enumerate(ids)})
-                    next_states = coder.indices(env.state)
-                    ends = env.episode_end
-                    reward = env.reward
-                    for i, agent in enumerate(agents):
-                        agent.learn(int(states[i]), chosen[i], float(reward[i]), int(next_states[i]), terminal=bool(ends[i]))
+                    if fast:
+                        for i, agent in pairs:
+                            chosen[i], ties[i] = agent.act_index(states[i], rng)
+                        env.step_arrays(actions_norm[chosen])
+                        ends = env.episode_end.tolist()
+                        rewards = env.reward.tolist()
+                        next_states = env.state_index
+                        for i, agent in pairs:
+                            agent.learn_index(states[i], chosen[i], rewards[i], next_states[i], ends[i], ties[i])
+                    else:
+                        for i, agent in pairs:
+                            chosen[i] = agent.act(int(states[i]), rng)
+                        env.step({agent_id: actions_norm[chosen[i]] for i, agent_id in enumerate(ids)})
+                        next_states = env.state_index
+                        for i, agent in pairs:
+                            agent.learn(int(states[i]), chosen[i], float(env.reward[i]), int(next_states[i]), terminal=bool(env.episode_end[i]))
                     self.state_index = next_states
-                    true_index = coder.indices(env.true_errors)
-                    metrics.record(states, self.true_index, env.in_band, reward, np.abs(env.true_errors[:, 0]),
-                                   np.abs(env.true_errors[:, 1]), env.declared_lost, env.collided, env.poses[:, 2])
-                    self.true_index = true_index
+                    truth = env.true_errors
+                    metrics.record(states, self.true_index, env.in_band, env.reward, np.abs(truth[:, 0]),
+                                   np.abs(truth[:, 1]), env.declared_lost, env.collided, env.poses[:, 2])
+                    self.true_index = env.true_index
                     self.step_count += 1
                     step = self.step_count
                     if self.recorder is not None and step % run.record_interval == 0:
@@ -227,9 +242,8 @@ class Trainer:
         self.rng.bit_generator.state = state["rng"]
         self.step_count = int(state["step"])
         self.wall_time_s = float(state["wall_time_s"])
-        coder = self.profile.state_coder()
-        self.state_index = coder.indices(self.env.state)
-        self.true_index = coder.indices(self.env.true_errors)
+        self.state_index = self.env.state_index
+        self.true_index = self.env.true_index
 
     @classmethod
     def resume(cls, run_dir: str | Path, **kwargs) -> Trainer:

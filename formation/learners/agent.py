@@ -174,6 +174,57 @@ class GQAgent:
             self.learner.reset_traces()
         return delta
 
+    # -- fast path for training loops (same results as act / learn) --------------------------
+    def act_index(self, s: int, rng: np.random.Generator) -> tuple[int, list[int]]:
+        """`act` for a state index, unchecked; also returns the greedy ties of state s.
+
+        Draws exactly what `act` draws. Pass the ties to `learn_index` for the transition from s
+        (valid while θ has not changed in between, as in act → env step → learn).
+        """
+        q = self._row(s).tolist()
+        _, ties = max_ties(q)
+        n = len(q)
+        if rng.random() < self.config.epsilon:
+            return min(int(rng.random() * n), n - 1), ties
+        if len(ties) == 1:
+            return ties[0], ties
+        return ties[min(int(rng.random() * len(ties)), len(ties) - 1)], ties
+
+    def learn_index(self, s: int, action: int, reward: float, next_state: int, terminal: bool, ties: list[int]) -> float:
+        """`learn(s, action, reward, next_state, terminal=terminal)` for state indices, unchecked,
+        with the greedy ties of s from `act_index`; default γ, λ and interest. Returns δ."""
+        cfg = self.config
+        n_actions = self.n_actions
+        lam = cfg.lam
+        epsilon = cfg.epsilon
+        greedy = action in ties
+        behaviour = epsilon / n_actions + ((1.0 - epsilon) / len(ties) if greedy else 0.0)
+        target_epsilon = cfg.target_epsilon
+        target = target_epsilon / n_actions + ((1.0 - target_epsilon) / len(ties) if greedy else 0.0)
+        if behaviour <= 0.0:
+            raise ValueError(f"action {action} has behaviour probability 0 in state {s}")
+        rho = target / behaviour
+        if terminal:
+            gamma = 0.0
+            bar_idx: list[int] | tuple[int, ...] = ()
+            bar_val: list[float] | tuple[float, ...] = ()
+        else:
+            gamma = cfg.gamma
+            base = next_state * n_actions
+            _, next_ties = max_ties(self._row(next_state).tolist())
+            if target_epsilon != 0.0:
+                bar_idx = list(range(base, base + n_actions))
+                bar_val = [self._probability(next_ties, a, target_epsilon) for a in range(n_actions)]
+            elif len(next_ties) == 1:
+                bar_idx, bar_val = (base + next_ties[0],), (1.0,)
+            else:
+                bar_idx = [base + a for a in next_ties]
+                bar_val = [1.0 / len(next_ties)] * len(next_ties)
+        delta = self.learner.learn_sparse((s * n_actions + action,), (1.0,), bar_idx, bar_val, lam, gamma, reward, rho, 1.0)
+        if terminal:
+            self.learner.reset_traces()
+        return delta
+
     observe = learn
     """Alias of `learn` (one transition)."""
 
