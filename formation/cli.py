@@ -114,6 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     report = sub.add_parser("report", help="redraw heatmaps.png and curves.png of a run folder")
     report.add_argument("run_dir")
     report.set_defaults(func=_cmd_report)
+    __import__("formation.bench").bench.add_parser(sub)
     return parser
 
 

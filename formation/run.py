@@ -94,13 +94,14 @@ class Trainer:
             )
             self.recorder.log_static_world(env.track.polyline(256), env.world.walls, self.scenario.world.arena_side / 2)
 
-    def train(self, steps: int | None = None, *, progress: bool = True, fast: bool = True) -> dict:
+    def train(self, steps: int | None = None, *, progress: bool = True, fast: bool = True, finish: bool = True) -> dict:
         """Run until `steps` total env steps (default: the scenario's); returns metrics.json content.
 
         `fast` (default) steps the env through its array path `env.step_arrays` and the agents
         through `act_index` / `learn_index`; `fast=False` goes through the PettingZoo
         `env.step(actions_dict)` and `GQAgent.act` / `learn`. Both give identical runs
-        (tests/perf/test_fast_paths.py).
+        (tests/perf/test_fast_paths.py). `finish=False` skips writing the run outputs at the end
+        (weights, metrics.json, figures) and returns {}: for benchmarks and tests that continue.
         """
         total = self.scenario.run.steps if steps is None else steps
         run = self.scenario.run
@@ -157,7 +158,7 @@ class Trainer:
             print(f"interrupted at step {self.step_count}: checkpoint written; continue with "
                   f"`formation run --resume {self.out_dir}`")
             return {}
-        return self.finish()
+        return self.finish() if finish else {}
 
     def _record(self, step: int) -> None:
         env, rec = self.env, self.recorder
