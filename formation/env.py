@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from formation.learners.grid import GridCoder
+from formation.learners.tilings import EdgeTiling, LogTiling
 from formation.physics import epuck
 from formation.physics.leader import Leader, LeaderConfig
 from formation.physics.track import TRACKS, Track
@@ -27,6 +31,23 @@ def _pairs(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     out[:, 0] = first
     out[:, 1] = second
     return out
+
+
+def _grid_index(coder: GridCoder) -> Callable[[float, float], int]:
+    """`coder.index` as a closure over plain lists: `bisect` on the inner edges of edge-defined
+    (log) tilings, the same rule as `Tiling.index` (tests/perf checks it against `coder.indices`)."""
+    first, second = coder.first, coder.second
+    if not (isinstance(first, (LogTiling, EdgeTiling)) and isinstance(second, (LogTiling, EdgeTiling))):
+        return coder.index
+    inner0, inner1 = first.edges[1:-1].tolist(), second.edges[1:-1].tolist()
+    n1 = second.n
+
+    def index(x0: float, x1: float) -> int:
+        if x0 != x0 or x1 != x1:
+            raise ValueError("tiling input is NaN")
+        return bisect_right(inner0, x0) * n1 + bisect_right(inner1, x1)
+
+    return index
 
 
 def make_track(scenario: Scenario) -> Track:
@@ -132,6 +153,7 @@ class FormationEnv(ParallelEnv):
         self.noise_config = NoiseConfig(distance_sigma_m=noise.sigma_m, ambient_offset=noise.ambient_offset, ambient_sigma=noise.ambient_sigma)
         self.profile = sc.profile()
         self._coder = self.profile.state_coder()
+        self._state_index = _grid_index(self._coder)
         self._optimal_state = (self.profile.n_distance // 2) * self.profile.n_angle + self.profile.n_angle // 2
         self.range_m = sc.sensors.range_m
         self.aperture_rad = sc.sensors.aperture_rad
@@ -262,16 +284,19 @@ class FormationEnv(ParallelEnv):
         distance = true_d + self.optimal_distance
         # ground truth: the predecessor is within reach of a front cone (ps2/ps5 edges at ±(90° + aperture/2))
         self.lost = (distance > self._reach) | (np.abs(true_a) > self._field_of_view)
-        index = self._coder.index
+        index = self._state_index
         self.true_index = [index(d, a) for d, a in truth.tolist()]
         if self._absolute_state:
             self.state = truth
             self.state_index = self.true_index
         else:
-            last_angle = self._last_angle = np.where(lost, self._last_angle, est_a)  # `lost` here: the IR sees nothing
             self.state = state = self.estimated_errors.copy()
-            state[lost, 0] = self.distance_range
-            state[lost, 1] = last_angle[lost]
+            if lost.any():  # `lost` here: the IR sees nothing; state = (distance_range, last sensed angle)
+                last_angle = self._last_angle = np.where(lost, self._last_angle, est_a)
+                state[lost, 0] = self.distance_range
+                state[lost, 1] = last_angle[lost]
+            else:
+                self._last_angle = est_a
             self.state_index = [index(d, a) for d, a in state.tolist()]
         self.in_band = (distance >= self.band[0]) & (distance <= self.band[1])
 

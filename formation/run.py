@@ -135,9 +135,9 @@ class Trainer:
                         for i, agent in pairs:
                             agent.learn(int(states[i]), chosen[i], float(env.reward[i]), int(next_states[i]), terminal=bool(env.episode_end[i]))
                     self.state_index = next_states
-                    truth = env.true_errors
-                    metrics.record(states, self.true_index, env.in_band, env.reward, np.abs(truth[:, 0]),
-                                   np.abs(truth[:, 1]), env.declared_lost, env.collided, env.poses[:, 2])
+                    abs_truth = np.abs(env.true_errors)
+                    metrics.record(states, self.true_index, env.in_band, env.reward, abs_truth[:, 0],
+                                   abs_truth[:, 1], env.declared_lost, env.collided, env.poses[:, 2])
                     self.true_index = env.true_index
                     self.step_count += 1
                     step = self.step_count
