@@ -92,18 +92,23 @@ def scaled_scenario(scenario, followers: int):
     )
 
 
-def trainer_runner(scenario, out_dir: Path, *, record: bool) -> Callable[[int], None]:
-    """A function running `n` more training steps of a fresh Trainer (no end-of-run outputs)."""
-    from formation.run import Trainer, with_run_overrides
+class TrainerRunner:
+    """Callable running `n` more training steps of one fresh Trainer (no end-of-run outputs)."""
 
-    trainer = Trainer(with_run_overrides(scenario, steps=10**9), out_dir, record=record)
-    trainer.start()
+    def __init__(self, scenario, out_dir: Path, *, record: bool) -> None:
+        from formation.run import Trainer, with_run_overrides
 
-    def run(n: int) -> None:
-        trainer.train(trainer.step_count + n, progress=False, finish=False)
+        self.trainer = Trainer(with_run_overrides(scenario, steps=10**9), out_dir, record=record)
+        self.trainer.start()
 
-    run.trainer = trainer  # type: ignore[attr-defined]
-    return run
+    def __call__(self, n: int) -> None:
+        self.trainer.train(self.trainer.step_count + n, progress=False, finish=False)
+
+    def close(self) -> None:
+        """Close the recording, if any."""
+        if self.trainer.recorder is not None:
+            self.trainer.recorder.close()
+            self.trainer.recorder = None
 
 
 def bare_runner(scenario) -> Callable[[int], None]:
@@ -188,7 +193,7 @@ def bench(*, steps: int = 5000, reps: int = 5, warmup: int = 5000, scaling_steps
     print_fn(f"{'row':42s} {'steps/s':>9s} {'wall/s':>9s} {'us/step':>9s}  (steps/s per CPU second; wall = elapsed)")
     with tempfile.TemporaryDirectory(prefix="formation-bench-") as tmp:
         tmp_path = Path(tmp)
-        learn = trainer_runner(scenario, tmp_path / "off", record=False)
+        learn = TrainerRunner(scenario, tmp_path / "off", record=False)
         learn(warmup)
         t_learn = measure(learn, steps, reps)
         bare = bare_runner(scenario)
@@ -197,17 +202,17 @@ def bench(*, steps: int = 5000, reps: int = 5, warmup: int = 5000, scaling_steps
         ratio = t_learn.cpu_s / t_bare.cpu_s
         print_fn(row("paper, learning, recording off", t_learn))
         interval = scenario.run.record_interval
-        rec = trainer_runner(scenario, tmp_path / "rec", record=True)
+        rec = TrainerRunner(scenario, tmp_path / "rec", record=True)
         rec(warmup)
         t_rec = measure(rec, steps, reps)
-        rec.trainer.recorder.close()  # type: ignore[attr-defined]
+        rec.close()
         print_fn(row(f"paper, learning, recording every {interval}", t_rec))
         print_fn(row("bare physics (set_wheel_speeds + step)", t_bare))
         print_fn(f"{'full / bare cost per step':42s} {ratio:9.2f}x")
         results.update(paper=t_learn, paper_recording=t_rec, bare=t_bare, ratio=ratio)
         scale = {}
         for n in scaling:
-            run = trainer_runner(scaled_scenario(scenario, n), tmp_path / f"n{n}", record=False)
+            run = TrainerRunner(scaled_scenario(scenario, n), tmp_path / f"n{n}", record=False)
             run(min(warmup, 1000))
             t = measure(run, scaling_steps, reps)
             scale[n] = t
