@@ -6,10 +6,18 @@ Exit codes: 0 success, 1 unexpected failure, 2 bad input (a message, never a tra
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from pathlib import Path
 
 from formation import __version__
+
+
+COMMAND_MODULES = (
+    "formation.bench",  # formation bench
+    "formation.sweep.cli",  # formation sweep
+)
+"""Sub-commands that live in their own module, each with an `add_parser(subparsers)`."""
 
 
 class UserError(Exception):
@@ -127,8 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
     report = sub.add_parser("report", help="redraw heatmaps.png and curves.png of a run folder")
     report.add_argument("run_dir")
     report.set_defaults(func=_cmd_report)
-    from formation.sweep.cli import add_parser as add_sweep_parser  # sweep: formation/sweep/cli.py
-    add_sweep_parser(sub)
+    for module in COMMAND_MODULES:
+        importlib.import_module(module).add_parser(sub)
     return parser
 
 
