@@ -114,6 +114,7 @@ class Trainer:
         ties: list[list[int]] = [[] for _ in agents]
         pairs = list(enumerate(agents))
         started = time.perf_counter() - self.wall_time_s
+        self._set_epsilon(self.step_count)
         try:
             with interrupted:
                 while self.step_count < total:
@@ -148,8 +149,10 @@ class Trainer:
                     if run.checkpoint_interval and step % run.checkpoint_interval == 0 and step < total:
                         self.wall_time_s = time.perf_counter() - started
                         self.checkpoint()
-                    if interrupted.flag:
-                        break
+                    if interrupted.flag and step % run.log_interval == 0:
+                        break  # Ctrl-C: stop at the next chunk boundary (metrics checkpoint there)
+                    if step % run.log_interval == 0:
+                        self._set_epsilon(step)
         finally:
             bar.close()
         self.wall_time_s = time.perf_counter() - started
@@ -159,6 +162,15 @@ class Trainer:
                   f"`formation run --resume {self.out_dir}`")
             return {}
         return self.finish() if finish else {}
+
+    def _set_epsilon(self, step: int) -> None:
+        """Apply the scenario's epsilon schedule (constant by default) to every agent."""
+        learner = self.scenario.learner
+        epsilon = learner.epsilon_at(step)
+        for agent in self.agents.values():
+            if agent.config.epsilon != epsilon:
+                target = epsilon if learner.target == "epsilon-greedy" else 0.0
+                agent.config = replace(agent.config, epsilon=epsilon, target_epsilon=target)
 
     def _record(self, step: int) -> None:
         env, rec = self.env, self.recorder

@@ -142,6 +142,17 @@ class Learner(_Frozen):
     """Exploration rate of the epsilon-greedy behaviour policy."""
     target: Literal["greedy", "epsilon-greedy"] = "greedy"
     """Target policy pi: greedy (Greedy-GQ) or epsilon-greedy with the same epsilon."""
+    epsilon_final: float | None = Field(None, ge=0.0, le=1.0)
+    """If set, epsilon falls linearly from `epsilon` to this over `epsilon_decay_steps` (None: constant)."""
+    epsilon_decay_steps: int = Field(0, ge=0)
+    """Length of the linear epsilon decay, env steps (applied at every log interval)."""
+
+    def epsilon_at(self, step: int) -> float:
+        """Exploration rate at env step `step`."""
+        if self.epsilon_final is None or self.epsilon_decay_steps == 0:
+            return self.epsilon if self.epsilon_final is None else (self.epsilon_final if step > 0 else self.epsilon)
+        fraction = min(step / self.epsilon_decay_steps, 1.0)
+        return self.epsilon + (self.epsilon_final - self.epsilon) * fraction
 
 
 class Reward(_Frozen):

@@ -94,3 +94,12 @@ def test_defaults_and_derived_values():
 def test_scenario_is_frozen():
     with pytest.raises(Exception):
         Scenario().run.steps = 3  # type: ignore[misc]
+
+
+def test_epsilon_schedule():
+    from formation.scenario import Learner
+
+    assert Learner(epsilon=0.1).epsilon_at(10**6) == 0.1
+    schedule = Learner(epsilon=0.1, epsilon_final=0.01, epsilon_decay_steps=1000)
+    assert schedule.epsilon_at(0) == 0.1 and schedule.epsilon_at(500) == pytest.approx(0.055)
+    assert schedule.epsilon_at(1000) == pytest.approx(0.01) and schedule.epsilon_at(5000) == pytest.approx(0.01)

@@ -58,3 +58,29 @@ def test_resume_after_checkpoint_is_identical_to_an_uninterrupted_run(tmp_path):
     assert a.keys() == b.keys()
     for agent in a:
         assert np.array_equal(a[agent][0], b[agent][0]) and np.array_equal(a[agent][1], b[agent][1])
+
+
+def test_ctrl_c_mid_chunk_writes_a_checkpoint_that_resumes(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("followers: {count: 1}\nrun: {steps: 1000000, log_interval: 700, checkpoint_interval: 0, record_interval: 0}\n")
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "formation", "run", str(scenario), "--out", str(out), "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not (out / "scenario.yaml").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.5)  # well inside some chunk
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 0, stderr
+    assert "interrupted at step" in stdout and "Traceback" not in stderr
+    state = json.loads((out / "checkpoint" / "state.json").read_text())
+    assert state["step"] % 700 == 0 and state["step"] > 0
+    resumed = Trainer.resume(out)
+    assert resumed.step_count == state["step"]
+    assert resumed.train(state["step"] + 700, progress=False)["steps"] == state["step"] + 700
