@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from formation.faults import Faults
 from formation.physics import epuck
 from formation.physics.leader import Leader, LeaderConfig
 from formation.physics.track import TRACKS, Track
@@ -139,6 +140,7 @@ class FormationEnv(ParallelEnv):
         self._act_spaces = {agent: self._act_space for agent in self.possible_agents}
         self._actions = np.zeros((self.n_followers + 1, 2))
         self._rng = np.random.default_rng()
+        self.faults = Faults.from_scenario(sc)
         self.world: World | None = None
 
     # ------------------------------------------------------------------ spaces
@@ -160,6 +162,7 @@ class FormationEnv(ParallelEnv):
         self.world = World(n, self.world_config, poses)
         self.leader = Leader(self.leader_config)
         self.leader.reset(self._rng)
+        self.faults.reset()
         self._unseen = np.zeros(self.n_followers, np.int64)
         self._last_angle = np.zeros(self.n_followers)
         self._sense(self.world.poses())
@@ -183,6 +186,7 @@ class FormationEnv(ParallelEnv):
         commands *= epuck.MAX_WHEEL_SPEED_M_S
         poses = world.poses()
         commands[0] = self.leader.command(floor_readings(self.track, poses[:1], line_width=self.scenario.world.track.line_width)[0], self._rng)
+        commands = self.faults.distort_wheels(commands, self._rng)
         world.set_wheel_speeds(commands)
         # 2. physics on a fixed tick
         contacts = world.step()
@@ -219,6 +223,7 @@ class FormationEnv(ParallelEnv):
         """IR scan of all robots, both error measures, and the learner's state."""
         self.poses = poses
         distances = scan(poses, self.world.walls, range_m=self.range_m, aperture_rad=self.aperture_rad)
+        distances = self.faults.distort_readings(distances, self._rng)
         if self.noise_config.enabled:
             distances = apply_noise(distances, self.noise_config, self._rng, range_m=self.range_m)
         self.readings = distances

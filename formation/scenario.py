@@ -114,6 +114,63 @@ class Sensors(_Frozen):
         return math.radians(self.aperture_deg)
 
 
+class AmbientFault(_Frozen):
+    offset_sigma: float = Field(0.0, ge=0.0, le=1.0)
+    """Stationary std of the slowly wandering activation offset of each affected robot (0 = off)."""
+    gain_sigma: float = Field(0.0, ge=0.0, le=1.0)
+    """Stationary std of the activation gain around 1 of each affected robot (0 = off)."""
+    time_constant_s: float = Field(20.0, gt=0.0, le=3600.0)
+    """Correlation time of both Ornstein-Uhlenbeck processes, s (they start at 0 on reset)."""
+
+
+class SensorFault(_Frozen):
+    mode: Literal["none", "dead", "stuck"] = "none"
+    """none, dead (the sensor reads nothing) or stuck (it keeps one value)."""
+    index: int = Field(0, ge=0, le=7)
+    """Which sensor fails: ps0 ... ps7 (formation.physics.epuck.IR_BEARINGS_RAD order)."""
+    stuck_m: float | None = Field(None, ge=0.0, le=1.0)
+    """Stuck reading in m from the body surface; None = the first reading after reset, frozen."""
+
+
+class WheelFault(_Frozen):
+    noise_sigma_m_s: float = Field(0.0, ge=0.0, le=0.128)
+    """Std of white Gaussian noise added to each wheel speed every control period, m/s (0 = off)."""
+    drift_m_s_per_sqrt_s: float = Field(0.0, ge=0.0, le=0.128)
+    """Random-walk rate of a per-wheel speed bias: its std grows as this * sqrt(t), m/s (0 = off)."""
+    drift_max_m_s: float = Field(0.03, gt=0.0, le=0.128)
+    """The drifting bias is clamped to +- this, m/s."""
+
+
+class Faults(_Frozen):
+    ir_sigma_m: float = Field(0.0, ge=0.0, le=0.1)
+    """Std of Gaussian noise on every IR distance reading, m (0 = off; adds to sensors.noise.sigma_m)."""
+    ambient: AmbientFault = AmbientFault()
+    """Ambient-light distortion of the IR activations: offset and gain changing slowly over time."""
+    sensor: SensorFault = SensorFault()
+    """One dead or stuck IR sensor."""
+    wheels: WheelFault = WheelFault()
+    """Wheel-speed noise and slow drift."""
+    latency_steps: int = Field(0, ge=0, le=100)
+    """Actuation latency: wheel commands take effect this many control periods late (0 = off)."""
+    followers: tuple[int, ...] | None = None
+    """Followers affected, by number i of follower_i; None = every follower (the leader never)."""
+
+    @model_validator(mode="after")
+    def _distinct_followers(self) -> Faults:
+        if self.followers is not None:
+            if not self.followers or min(self.followers) < 1 or len(set(self.followers)) != len(self.followers):
+                raise ValueError(f"followers must list distinct follower numbers >= 1, got {list(self.followers)}")
+        return self
+
+    @property
+    def enabled(self) -> bool:
+        """True when any fault is switched on."""
+        return bool(
+            self.ir_sigma_m or self.ambient.offset_sigma or self.ambient.gain_sigma or self.sensor.mode != "none"
+            or self.wheels.noise_sigma_m_s or self.wheels.drift_m_s_per_sqrt_s or self.latency_steps
+        )
+
+
 class State(_Frozen):
     source: Literal["sensors", "absolute"] = "sensors"
     """Where the (distance error, angular error) state comes from: IR estimate or ground truth."""
@@ -194,6 +251,15 @@ class Scenario(_Frozen):
     learner: Learner = Learner()
     reward: Reward = Reward()
     run: Run = Run()
+    faults: Faults = Faults()
+    """Fault and noise models for robustness tests (formation.faults), all off by default."""
+
+    @model_validator(mode="after")
+    def _faulty_followers_exist(self) -> Scenario:
+        chosen = self.faults.followers
+        if chosen is not None and max(chosen) > self.followers.count:
+            raise ValueError(f"faults.followers lists follower {max(chosen)}, but followers.count is {self.followers.count}")
+        return self
 
     @property
     def digest(self) -> str:
