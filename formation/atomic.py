@@ -32,6 +32,24 @@ def write_atomic(path: str | Path, write: Callable[[io.BufferedWriter], None]) -
     return path
 
 
+def write_via_path(path: str | Path, save: Callable[[Path], None]) -> Path:
+    """For writers that only take a file name: `save(tmp)` writes a temporary file beside `path`,
+    which is then fsynced and atomically renamed to `path`."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        save(Path(tmp))
+        with open(tmp, "rb+") as handle:
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
 def write_bytes(path: str | Path, data: bytes) -> Path:
     return write_atomic(path, lambda handle: handle.write(data))
 

@@ -9,7 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from formation import __version__
+from formation import __version__, robustness
 
 
 class UserError(Exception):
@@ -28,25 +28,38 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
     from formation.run import RunFolderError, Trainer, with_run_overrides
     from formation.scenario import load_scenario
     from formation.yamlconfig import ConfigError
 
     try:
         if args.resume:
-            if args.scenario or args.seed is not None:
-                raise UserError("--resume takes the scenario and seed from the run folder; drop SCENARIO/--seed")
+            if args.scenario or args.seed is not None or args.out:
+                raise UserError("--resume takes the scenario, seed and folder from RUN_DIR; drop SCENARIO/--seed/--out")
             trainer = Trainer.resume(args.resume, spawn=args.spawn, connect=args.connect)
+            if args.steps is not None and args.steps < trainer.step_count:
+                raise UserError(f"--steps {args.steps} is below the checkpoint's step {trainer.step_count} in {args.resume}")
             print(f"resuming {args.resume} at step {trainer.step_count}")
         else:
             if not args.scenario:
                 raise UserError("give a SCENARIO file or --resume RUN_DIR")
-            scenario = with_run_overrides(load_scenario(args.scenario), steps=args.steps, seed=args.seed)
+            try:
+                scenario = with_run_overrides(load_scenario(args.scenario), steps=args.steps, seed=args.seed)
+            except ValidationError as error:
+                problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
+                raise UserError(f"{args.scenario} with --steps/--seed: {problems}") from None
             out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-seed{scenario.run.seed}"
+            if out.exists() and not out.is_dir():
+                raise UserError(f"{out}: exists and is not a folder; choose another --out")
             if (out / "metrics.json").exists() or (out / "checkpoint").exists():
                 raise UserError(f"{out} already holds a run; choose another --out or continue it with --resume {out}")
             trainer = Trainer(scenario, out, spawn=args.spawn, connect=args.connect)
-            trainer.start()
+            try:
+                trainer.start()
+            except OSError as error:
+                raise UserError(f"{out}: cannot write the run folder ({error.strerror or error})") from None
         summary = trainer.train(args.steps if args.resume else None, progress=not args.no_progress)
     except (ConfigError, RunFolderError) as error:
         raise UserError(str(error)) from None
@@ -65,13 +78,19 @@ def _print_summary(summary: dict, out: Path) -> None:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from formation.report import draw_run_figures
+    from formation.report import RunOutputError, draw_run_figures
 
     run_dir = Path(args.run_dir)
+    if not run_dir.is_dir():
+        raise UserError(f"{run_dir}: no such run folder")
     for name in ("metrics.json", "curves.npz", "scenario.yaml"):
         if not (run_dir / name).is_file():
             raise UserError(f"{run_dir}: not a finished run folder ({name} is missing)")
-    for path in draw_run_figures(run_dir):
+    try:
+        paths = draw_run_figures(run_dir)
+    except RunOutputError as error:
+        raise UserError(str(error)) from None
+    for path in paths:
         print(path)
     return 0
 
@@ -114,6 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
     report = sub.add_parser("report", help="redraw heatmaps.png and curves.png of a run folder")
     report.add_argument("run_dir")
     report.set_defaults(func=_cmd_report)
+    robustness.add_parser(sub)
     return parser
 
 

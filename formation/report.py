@@ -9,6 +9,7 @@ the same size on screen and the tick labels give the real (uneven, log-spaced) t
 
 from __future__ import annotations
 
+import io
 import math
 import re
 from pathlib import Path
@@ -104,11 +105,13 @@ def _natural_key(text: str) -> list:
 
 
 def _save(figure: Figure, path: str | Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Render to PNG in memory, then write it atomically (a crash never leaves a torn image)."""
+    from formation import atomic
+
     FigureCanvasAgg(figure)
-    figure.savefig(path, dpi=DPI)
-    return path
+    buffer = io.BytesIO()
+    figure.savefig(buffer, dpi=DPI, format="png")
+    return atomic.write_bytes(path, buffer.getvalue())
 
 
 # --------------------------------------------------------------------------- heatmaps
@@ -295,19 +298,94 @@ def _aligned(steps: np.ndarray | None, values: np.ndarray) -> tuple[np.ndarray, 
 
 def draw_run_figures(run_dir: str | Path, *, section: str = "window") -> list[Path]:
     """Redraw `heatmaps.png` and `curves.png` of a run folder from its metrics.json and curves.npz."""
-    import json
-
-    from formation.scenario import load_scenario
-
     run_dir = Path(run_dir)
-    scenario = load_scenario(run_dir / "scenario.yaml")
-    metrics = json.loads((run_dir / "metrics.json").read_text())
+    scenario, metrics, series = read_run_outputs(run_dir)  # everything is checked before anything is drawn
     coder = scenario.profile().state_coder()
     visits = {agent: np.asarray(data[section]["visits"]) for agent, data in metrics["followers"].items()}
     steps = metrics[f"{section}_steps"] if f"{section}_steps" in metrics else metrics["steps"]
     title = f"{scenario.name}: state visits, last {steps:,} steps ({scenario.state.source} state, {scenario.learner.profile} profile)"
     heatmaps = draw_heatmaps(visits, coder.first.edges, coder.second.edges, run_dir / "heatmaps.png", title=title)
-    with np.load(run_dir / "curves.npz", allow_pickle=False) as data:
-        series = {key: data[key] for key in data.files}
     curves = draw_curves(series, run_dir / "curves.png")
     return [heatmaps, curves]
+
+
+class RunOutputError(ValueError):
+    """A run folder's scenario.yaml, metrics.json or curves.npz is missing, damaged or foreign."""
+
+
+def read_run_outputs(run_dir: str | Path) -> tuple:
+    """(scenario, metrics, curve series) of a finished run folder, checked; RunOutputError otherwise."""
+    from formation.safeload import UnreadableFile, read_json, read_npz
+    from formation.scenario import load_scenario
+    from formation.yamlconfig import ConfigError
+
+    run_dir = Path(run_dir)
+    try:
+        scenario = load_scenario(run_dir / "scenario.yaml")
+        metrics = read_json(run_dir / "metrics.json")
+        series = read_npz(run_dir / "curves.npz")
+    except (ConfigError, UnreadableFile) as error:
+        raise RunOutputError(str(error)) from None
+    profile = scenario.profile()
+    shape = [profile.n_distance, profile.n_angle]
+    agents = [f"follower_{i}" for i in range(1, scenario.followers.count + 1)]
+    followers = metrics.get("followers") if isinstance(metrics, dict) else None
+    if not isinstance(followers, dict) or sorted(followers) != sorted(agents) or not isinstance(metrics.get("steps"), int):
+        raise RunOutputError(f"{run_dir / 'metrics.json'}: not the metrics of this run's scenario (expected steps and followers {', '.join(agents)})")
+    for agent, data in followers.items():
+        try:
+            ok = all(list(np.shape(data[section]["visits"])) == shape for section in ("window", "all"))
+        except (KeyError, TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise RunOutputError(f"{run_dir / 'metrics.json'}: followers.{agent} has no {shape[0]}x{shape[1]} window/all visits")
+    if "steps" not in series or any(series[key].ndim != 1 or series[key].dtype.kind not in "iuf" for key in series):
+        raise RunOutputError(f"{run_dir / 'curves.npz'}: not the curves of a formation run (1-D numeric series with 'steps')")
+    return scenario, metrics, series
+
+
+def draw_robustness(rows: list[dict], path: str | Path, *, title: str = "") -> Path:
+    """`formation robustness` figure: one panel per fault, shares and time in band over the levels.
+
+    Left axis: 3x3 share of the sensed state, of the true state, time in band (and the true 3x3
+    share after learning under the fault, dashed, if present); right axis: losses. The dotted
+    line is the fault-free baseline's true 3x3 share.
+    """
+    baseline = next(row for row in rows if row["fault"] == "none")
+    faults = list(dict.fromkeys(row["fault"] for row in rows if row["fault"] != "none"))
+    columns = min(4, max(len(faults), 1))
+    lines = max(1, math.ceil(len(faults) / columns))
+    figure = Figure(figsize=(3.6 * columns, 3.0 * lines + 0.8), layout="constrained")
+    axes = figure.subplots(lines, columns, squeeze=False)
+    learned = "learned_share_3x3_true" in baseline
+    for ax in axes.flat[len(faults):]:
+        ax.set_visible(False)
+    for ax, fault in zip(axes.flat, faults):
+        picked = [row for row in rows if row["fault"] == fault]
+        x = np.arange(len(picked))
+        ax.plot(x, [row["share_3x3"] for row in picked], "o-", color="tab:blue", label="3x3 share (sensed)")
+        ax.plot(x, [row["share_3x3_true"] for row in picked], "s-", color="tab:green", label="3x3 share (true)")
+        ax.plot(x, [row["time_in_band"] for row in picked], "^-", color="tab:orange", label="time in band")
+        if learned:
+            ax.plot(x, [row["learned_share_3x3_true"] for row in picked], "s--", color="tab:olive", label="3x3 true, after learning")
+        ax.axhline(baseline["share_3x3_true"], color="0.5", linestyle=":", linewidth=1)
+        ax.set_ylim(0.0, 1.02)
+        ax.set_xticks(x, [f"{row['level']:g}" for row in picked])
+        ax.set_xlim(-0.5, len(picked) - 0.5)
+        ax.set_xlabel(f"{fault} ({picked[0]['unit']})")
+        twin = ax.twinx()
+        twin.bar(x, [row["losses"] for row in picked], width=0.35, color="tab:red", alpha=0.25, label="losses")
+        twin.set_ylim(0.0, max(1.0, max(row["losses"] for row in rows)) * 1.1)
+        twin.tick_params(axis="y", labelsize=7, colors="tab:red")
+        ax.set_zorder(twin.get_zorder() + 1)
+        ax.patch.set_visible(False)
+    handles = [Line2D([], [], color=c, marker=m, linestyle=ls, label=label) for c, m, ls, label in (
+        ("tab:blue", "o", "-", "3x3 share (sensed)"), ("tab:green", "s", "-", "3x3 share (true)"),
+        ("tab:orange", "^", "-", "time in band"), ("0.5", "", ":", "no fault (true 3x3)"))]
+    if learned:
+        handles.append(Line2D([], [], color="tab:olive", marker="s", linestyle="--", label="true 3x3 after learning"))
+    handles.append(Rectangle((0, 0), 1, 1, color="tab:red", alpha=0.25, label="losses (right axis)"))
+    figure.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 6), fontsize=8, frameon=False)
+    if title:
+        figure.suptitle(title, fontsize=10)
+    return _save(figure, path)

@@ -18,7 +18,6 @@ so both follow the same path and end with identical weights and metrics.
 
 from __future__ import annotations
 
-import json
 import signal
 import time
 from dataclasses import replace
@@ -178,18 +177,19 @@ class Trainer:
 
     def save_weights(self) -> None:
         for agent_id, agent in self.agents.items():
-            path = self.out_dir / "weights" / f"{agent_id}.npz"
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(".tmp.npz")
-            agent.save(tmp)
-            tmp.replace(path)
+            atomic.write_via_path(self.out_dir / "weights" / f"{agent_id}.npz", agent.save)
 
     # ------------------------------------------------------------------ checkpoints
     def checkpoint(self) -> None:
-        """Save everything `--resume` needs, then reload it (so both paths agree bit for bit)."""
+        """Save everything `--resume` needs, then reload it (so both paths agree bit for bit).
+
+        Crash-safe: the arrays go to a new `arrays-<step>.npz`, then `state.json` (which names that
+        file) replaces the old one atomically, then older arrays files are removed. A kill at any
+        moment leaves a `state.json` whose arrays file is complete.
+        """
         folder = self.out_dir / "checkpoint"
         folder.mkdir(parents=True, exist_ok=True)
-        arrays = {}
+        arrays = {"checkpoint/step": np.array(self.step_count, np.int64)}
         for agent_id, agent in self.agents.items():
             arrays[f"{agent_id}/theta"] = agent.learner.theta
             arrays[f"{agent_id}/w"] = agent.learner.w
@@ -198,35 +198,54 @@ class Trainer:
         arrays.update({f"env/{k}": v for k, v in env_arrays.items()})
         metrics_state, metrics_arrays = self.metrics.get_state()
         arrays.update({f"metrics/{k}": v for k, v in metrics_arrays.items()})
-        atomic.write_npz(folder / "arrays.npz", **arrays)
+        arrays.update({f"faults/{k}": v for k, v in self.env.faults.get_state().items()})
+        arrays_name = f"arrays-{self.step_count}.npz"
+        atomic.write_npz(folder / arrays_name, **arrays)
         state = {
             "version": CHECKPOINT_VERSION, "step": self.step_count, "wall_time_s": self.wall_time_s,
             "scenario_digest": self.scenario.digest, "rng": self.rng.bit_generator.state,
-            "env": env_state, "metrics": metrics_state,
+            "env": env_state, "metrics": metrics_state, "arrays": arrays_name,
         }
         atomic.write_json(folder / "state.json", state)  # written last: marks the checkpoint complete
+        for old in folder.glob("arrays*.npz"):
+            if old.name != arrays_name:
+                old.unlink(missing_ok=True)
         self._restore(folder)
 
     def _restore(self, folder: Path) -> None:
+        from formation.safeload import UnreadableFile, read_json, read_npz
+
         try:
-            state = json.loads((folder / "state.json").read_text())
-            with np.load(folder / "arrays.npz", allow_pickle=False) as data:
-                arrays = {key: data[key] for key in data.files}
-        except (OSError, ValueError, KeyError) as error:
-            raise RunFolderError(f"{folder}: unreadable checkpoint ({error})") from None
-        if state.get("version") != CHECKPOINT_VERSION:
-            raise RunFolderError(f"{folder}/state.json: checkpoint version {state.get('version')!r}, expected {CHECKPOINT_VERSION}")
-        if state.get("scenario_digest") != self.scenario.digest:
-            raise RunFolderError(f"{folder}/state.json: checkpoint belongs to another scenario than {self.out_dir}/scenario.yaml")
-        for agent_id, agent in self.agents.items():
-            agent.learner.theta = arrays[f"{agent_id}/theta"]
-            agent.learner.w = arrays[f"{agent_id}/w"]
-            agent.learner.set_traces(arrays[f"{agent_id}/traces"])
-        self.env.set_state(state["env"], {k[4:]: v for k, v in arrays.items() if k.startswith("env/")})
-        self.metrics.set_state(state["metrics"], {k[8:]: v for k, v in arrays.items() if k.startswith("metrics/")})
-        self.rng.bit_generator.state = state["rng"]
-        self.step_count = int(state["step"])
-        self.wall_time_s = float(state["wall_time_s"])
+            state = read_json(folder / "state.json")
+            if not isinstance(state, dict):
+                raise RunFolderError(f"{folder / 'state.json'}: not a checkpoint (expected a JSON object)")
+            if state.get("version") != CHECKPOINT_VERSION:
+                raise RunFolderError(f"{folder / 'state.json'}: checkpoint version {state.get('version')!r}, expected {CHECKPOINT_VERSION}")
+            if state.get("scenario_digest") != self.scenario.digest:
+                raise RunFolderError(f"{folder / 'state.json'}: checkpoint belongs to another scenario than {self.out_dir / 'scenario.yaml'}")
+            name = state.get("arrays", "arrays.npz")
+            if not isinstance(name, str) or Path(name).name != name:
+                raise RunFolderError(f"{folder / 'state.json'}: arrays must name a file in {folder}, got {name!r}")
+            arrays = read_npz(folder / name)
+        except UnreadableFile as error:
+            raise RunFolderError(f"unreadable checkpoint: {error}") from None
+        if "checkpoint/step" in arrays and int(arrays["checkpoint/step"]) != state.get("step"):
+            raise RunFolderError(f"{folder / name}: holds step {int(arrays['checkpoint/step'])}, state.json says {state.get('step')!r}")
+        try:
+            for agent_id, agent in self.agents.items():
+                agent.learner.theta = arrays[f"{agent_id}/theta"]
+                agent.learner.w = arrays[f"{agent_id}/w"]
+                agent.learner.set_traces(arrays[f"{agent_id}/traces"])
+            faults = {k[7:]: v for k, v in arrays.items() if k.startswith("faults/")}
+            if faults:  # before the env: its set_state senses through the faults
+                self.env.faults.set_state(faults)
+            self.env.set_state(state["env"], {k[4:]: v for k, v in arrays.items() if k.startswith("env/")})
+            self.metrics.set_state(state["metrics"], {k[8:]: v for k, v in arrays.items() if k.startswith("metrics/")})
+            self.rng.bit_generator.state = state["rng"]
+            self.step_count = int(state["step"])
+            self.wall_time_s = float(state["wall_time_s"])
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as error:
+            raise RunFolderError(f"{folder}: checkpoint does not fit {self.out_dir / 'scenario.yaml'} ({type(error).__name__}: {error})") from None
         coder = self.profile.state_coder()
         self.state_index = coder.indices(self.env.state)
         self.true_index = coder.indices(self.env.true_errors)
@@ -234,7 +253,9 @@ class Trainer:
     @classmethod
     def resume(cls, run_dir: str | Path, **kwargs) -> Trainer:
         run_dir = Path(run_dir)
-        for name in ("scenario.yaml", "checkpoint/state.json", "checkpoint/arrays.npz"):
+        if not run_dir.is_dir():
+            raise RunFolderError(f"{run_dir}: no such run folder")
+        for name in ("scenario.yaml", "checkpoint/state.json"):
             if not (run_dir / name).is_file():
                 raise RunFolderError(f"{run_dir}: not a resumable run folder ({name} is missing)")
         trainer = cls(load_scenario(run_dir / "scenario.yaml"), run_dir, **kwargs)
