@@ -5,8 +5,8 @@ weights (`weights/<id>.npz`, no learning) for `--steps` env steps from the same 
 table reports the 3x3 share (sensed state, as the poster counts it, and ground truth), the time in
 band and the losses. `--learn` also lets a copy of the agents keep learning under the fault
 (ε-greedy, GQ(λ), `--learn-steps`) and then evaluates that copy greedily again: a fault is
-*recovered* when the ground-truth 3x3 share after learning is within `RECOVERY_MARGIN` of the
-fault-free, frozen policy's. Writes `robustness.csv` and `robustness.png` into RUN_DIR (atomically)
+*recovered* when the ground-truth 3x3 share after learning under it is within `RECOVERY_MARGIN`
+of the share after the same learning without faults (the baseline row; same seeds and budget). Writes `robustness.csv` and `robustness.png` into RUN_DIR (atomically)
 and prints the table. Bad input (run folder, weights, `--faults`, `--levels`) exits 2 and writes
 nothing.
 """
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 RECOVERY_MARGIN = 0.05
-"""Ground-truth 3x3 share a fault may cost after learning and still count as recovered."""
+"""Ground-truth 3x3 share a fault may cost after learning (vs learning without it) and still count as recovered."""
 CSV_NAME = "robustness.csv"
 """Table written into the run folder."""
 PNG_NAME = "robustness.png"
@@ -225,7 +225,7 @@ def robustness_table(scenario, agents: dict, faults: list[str], levels: dict[str
             cache[key] = result
         row = {"fault": name, "level": level, "unit": FAULTS[name].unit if name in FAULTS else "", **cache[key]}
         if learn_steps:  # rows[0] is the fault-free baseline
-            baseline = (rows[0] if rows else row)["share_3x3_true"]
+            baseline = (rows[0] if rows else row)["learned_share_3x3_true"]
             row["recovered"] = bool(row["learned_share_3x3_true"] >= baseline - RECOVERY_MARGIN)
         rows.append(row)
         if progress:
