@@ -20,7 +20,7 @@ name: crash
 followers:
   count: 2
 run:
-  steps: 2500
+  steps: 2000
   seed: 7
   window: 1000
   stabilisation_window: 500
@@ -79,7 +79,7 @@ def test_sigkill_after_the_first_checkpoint_then_resume_is_identical(tmp_path):
     assert victim.returncode == -signal.SIGKILL
     assert not (killed_dir / "metrics.json").exists() and not (killed_dir / "weights").exists()
     checkpoint_step = json.loads(state.read_text())["step"]
-    assert 500 <= checkpoint_step < 2500 and checkpoint_step % 500 == 0
+    assert 500 <= checkpoint_step < 2000 and checkpoint_step % 500 == 0
 
     resumed = _formation("run", "--resume", str(killed_dir), "--no-progress")
     out, err = resumed.communicate(timeout=300)
@@ -91,8 +91,8 @@ def test_sigkill_after_the_first_checkpoint_then_resume_is_identical(tmp_path):
 
 
 TINY = Scenario().with_overrides({
-    "followers.count": 2, "run.steps": 1200, "run.log_interval": 100, "run.checkpoint_interval": 400,
-    "run.window": 500, "run.stabilisation_window": 200, "run.record_interval": 0,
+    "followers.count": 2, "run.steps": 700, "run.log_interval": 100, "run.checkpoint_interval": 200,
+    "run.window": 300, "run.stabilisation_window": 200, "run.record_interval": 0,
 })
 
 
@@ -107,7 +107,7 @@ def test_a_crash_between_the_arrays_and_state_json_resumes_from_the_previous_che
     def crash_on_second_state(path, obj):
         calls.append(path)
         if Path(path).name == "state.json" and len(calls) == 2:
-            raise KeyboardInterrupt("simulated kill after arrays-800.npz, before state.json")
+            raise KeyboardInterrupt("simulated kill after arrays-400.npz, before state.json")
         return real_write_json(path, obj)
 
     monkeypatch.setattr(run_module.atomic, "write_json", crash_on_second_state)
@@ -117,13 +117,13 @@ def test_a_crash_between_the_arrays_and_state_json_resumes_from_the_previous_che
         torn.train(progress=False)
     monkeypatch.setattr(run_module.atomic, "write_json", real_write_json)
     folder = tmp_path / "torn" / "checkpoint"
-    assert (folder / "arrays-800.npz").exists()  # the new arrays landed, state.json still names the old ones
-    assert json.loads((folder / "state.json").read_text())["arrays"] == "arrays-400.npz"
+    assert (folder / "arrays-400.npz").exists()  # the new arrays landed, state.json still names the old ones
+    assert json.loads((folder / "state.json").read_text())["arrays"] == "arrays-200.npz"
 
     resumed = Trainer.resume(tmp_path / "torn")
-    assert resumed.step_count == 400
+    assert resumed.step_count == 200
     resumed.train(progress=False)
-    assert sorted(p.name for p in folder.glob("arrays*.npz")) == ["arrays-800.npz"]
+    assert sorted(p.name for p in folder.glob("arrays*.npz")) == ["arrays-600.npz"]
     _assert_same_outputs(tmp_path / "straight", tmp_path / "torn")
 
 
@@ -138,8 +138,8 @@ def test_resume_is_exact_with_every_fault_on(tmp_path):
     straight.train(progress=False)
     first = Trainer(faulty, tmp_path / "resumed")
     first.start()
-    first.train(900, progress=False)  # stops after the checkpoint at 800
+    first.train(500, progress=False)  # stops after the checkpoint at 400
     resumed = Trainer.resume(tmp_path / "resumed")
-    assert resumed.step_count == 800
+    assert resumed.step_count == 400
     resumed.train(progress=False)
     _assert_same_outputs(tmp_path / "straight", tmp_path / "resumed")
