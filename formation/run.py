@@ -131,7 +131,7 @@ class Trainer:
                     if run.checkpoint_interval and step % run.checkpoint_interval == 0 and step < total:
                         self.wall_time_s = time.perf_counter() - started
                         self.checkpoint()
-                    if interrupted.flag:
+                    if interrupted.flag and step % run.log_interval == 0:  # metrics checkpoint only between chunks
                         break
         finally:
             bar.close()

@@ -143,3 +143,25 @@ def test_resume_is_exact_with_every_fault_on(tmp_path):
     assert resumed.step_count == 400
     resumed.train(progress=False)
     _assert_same_outputs(tmp_path / "straight", tmp_path / "resumed")
+
+
+def test_ctrl_c_between_chunks_writes_a_resumable_checkpoint(tmp_path):
+    scenario = tmp_path / "crash.yaml"
+    scenario.write_text(SMALL_YAML)
+    run_dir = tmp_path / "interrupted"
+    victim = _formation("run", str(scenario), "--out", str(run_dir), "--no-progress")
+    state = run_dir / "checkpoint" / "state.json"
+    deadline = time.monotonic() + 120
+    while not state.exists():
+        assert victim.poll() is None and time.monotonic() < deadline
+        time.sleep(0.01)
+    victim.send_signal(signal.SIGINT)
+    out, err = victim.communicate(timeout=120)
+    assert victim.returncode == 0 and b"Traceback" not in err, err.decode()
+    step = json.loads(state.read_text())["step"]
+    assert f"interrupted at step {step}".encode() in out and step % 100 == 0 and step < 2000
+    assert not (run_dir / "metrics.json").exists()
+    resumed = _formation("run", "--resume", str(run_dir), "--no-progress")
+    _, err = resumed.communicate(timeout=300)
+    assert resumed.returncode == 0, err.decode()
+    assert json.loads((run_dir / "metrics.json").read_text())["steps"] == 2000
