@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -305,6 +306,8 @@ def run_command(args: argparse.Namespace) -> int:
             raise RobustnessInputError(f"--seed must be >= 0, got {args.seed}")
         scenario, agents = load_run(run_dir)
         fault_scenarios(scenario, faults, levels)  # every level checked before any work
+        if not os.access(run_dir, os.W_OK):
+            raise RobustnessInputError(f"{run_dir}: not writable (robustness.csv and robustness.png go there)")
     except RobustnessInputError as error:
         raise UserError(str(error)) from None
     seed = scenario.run.seed + 1 if args.seed is None else args.seed
