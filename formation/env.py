@@ -13,6 +13,7 @@ from pettingzoo import ParallelEnv
 
 from formation.learners.grid import GridCoder
 from formation.learners.tilings import EdgeTiling, LogTiling
+from formation.faults import Faults
 from formation.physics import epuck
 from formation.physics.leader import Leader, LeaderConfig
 from formation.physics.track import TRACKS, Track
@@ -175,6 +176,7 @@ class FormationEnv(ParallelEnv):
         self._absolute_state = sc.state.source == "absolute"
         self._line_width = sc.world.track.line_width
         self._rng = np.random.default_rng()
+        self.faults = Faults.from_scenario(sc)
         self.world: World | None = None
 
     # ------------------------------------------------------------------ spaces
@@ -196,6 +198,7 @@ class FormationEnv(ParallelEnv):
         self.world = World(n, self.world_config, poses)
         self.leader = Leader(self.leader_config)
         self.leader.reset(self._rng)
+        self.faults.reset()
         self._unseen = np.zeros(self.n_followers, np.int64)
         self._last_angle = np.zeros(self.n_followers)
         self._sense(self.world.poses())
@@ -242,6 +245,7 @@ class FormationEnv(ParallelEnv):
         np.clip(actions, -1.0, 1.0, out=commands[1:])
         commands[1:] *= epuck.MAX_WHEEL_SPEED_M_S
         commands[0] = self.leader.command(floor_readings(self.track, self.poses[:1], line_width=self._line_width)[0], self._rng)
+        commands = self.faults.distort_wheels(commands, self._rng)
         world.set_wheel_speeds(commands)
         # 2. physics on a fixed tick
         contacts = world.step()
@@ -271,6 +275,7 @@ class FormationEnv(ParallelEnv):
         """IR scan of all robots, both error measures, and the learner's state (with its grid index)."""
         self.poses = poses
         distances = scan(poses, self.world.walls, range_m=self.range_m, aperture_rad=self.aperture_rad)
+        distances = self.faults.distort_readings(distances, self._rng)
         if self.noise_config.enabled:
             distances = apply_noise(distances, self.noise_config, self._rng, range_m=self.range_m)
         self.readings = distances
