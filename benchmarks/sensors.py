@@ -117,6 +117,15 @@ def grid_readings(aperture_rad: float = APERTURE_RAD) -> tuple[np.ndarray, np.nd
     return np.array(readings), np.array(true_d), np.array(true_b)
 
 
+def v1_estimate(readings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The replaced estimator v1: nearest reading + 2r, activation-weighted mean bearing."""
+    front = [0, 1, 2, 5, 6, 7]
+    d = readings[:, front]
+    b = np.asarray(IR_BEARINGS_RAD)[front]
+    a = activation(d)
+    return d.min(axis=1) + 2 * BODY_RADIUS_M, np.arctan2(a @ np.sin(b), a @ np.cos(b))
+
+
 def proposed_estimate(readings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """PROPOSAL, not used by the package: squared-activation bearing + geometric range.
 
@@ -149,8 +158,8 @@ def table_inversion_estimate(
     for d in np.arange(0.074, 0.2101, 0.002):
         for b in np.radians(np.arange(-75.0, 75.01, 1.0)):
             poses = np.array([[d * math.cos(b), d * math.sin(b), 0.0], [0.0, 0.0, 0.0]])
-            readings = scan(poses, np.zeros((0, 4)), aperture_rad=aperture_rad)[1]
-            table.append(activation(readings)[front])
+            scanned = scan(poses, np.zeros((0, 4)), aperture_rad=aperture_rad)[1]
+            table.append(activation(scanned)[front])
             params.append((d, b))
     table_arr, params_arr = np.array(table), np.array(params)
     act = activation(readings)[:, front]
@@ -170,13 +179,17 @@ def summary(name: str, dist_err: np.ndarray, bear_err: np.ndarray) -> None:
 def accuracy(aperture_rad: float) -> None:
     readings, true_d, true_b = grid_readings(aperture_rad)
     print(f"aperture {math.degrees(aperture_rad):.1f} deg")
-    est_d, est_b, lost = estimate_from_readings(readings, optimal_distance=0.0)
+    est_d, est_b, lost = estimate_from_readings(readings, optimal_distance=0.0, aperture_rad=aperture_rad)
     print(f"grid: {len(true_d)} placements (0.08-0.20 m x -60..60 deg), lost: {int(lost.sum())}")
-    summary("pinned", est_d - true_d, est_b - true_b)
+    summary("v2", est_d - true_d, est_b - true_b)
     bands = [(0, 10), (10, 30), (30, 45), (45, 60)]
     for lo, hi in bands:
         sel = (np.degrees(np.abs(true_b)) >= lo) & (np.degrees(np.abs(true_b)) <= hi)
         summary(f" |b| {lo}-{hi}", est_d[sel] - true_d[sel], est_b[sel] - true_b[sel])
+    v1_d, v1_b = v1_estimate(readings)
+    summary("v1", v1_d - true_d, v1_b - true_b)
+    wrong_d, wrong_b, _ = estimate_from_readings(readings, optimal_distance=0.0)
+    summary("v2 @70deg", wrong_d - true_d, wrong_b - true_b)  # aperture not passed: the default
     prop_d, prop_b = proposed_estimate(readings)
     summary("proposed", prop_d - true_d, prop_b - true_b)
     tab_d, tab_b = table_inversion_estimate(readings, aperture_rad)
@@ -184,7 +197,7 @@ def accuracy(aperture_rad: float) -> None:
     one = np.isfinite(readings[:, [0, 1, 2, 5, 6, 7]]).sum(axis=1) == 1
     bearing_err = np.degrees(np.abs(est_b - true_b))
     print(f"placements seen by one front sensor only: {int(one.sum())};"
-          f" pinned max bearing error there {bearing_err[one].max(initial=0.0):.2f} deg,"
+          f" v2 max bearing error there {bearing_err[one].max(initial=0.0):.2f} deg,"
           f" elsewhere {bearing_err[~one].max(initial=0.0):.2f} deg")
 
 

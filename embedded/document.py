@@ -1,6 +1,6 @@
 """Build a weights document from parts (what `formation export` and the tests call).
 
-`make_document` assembles a version-1 dict from tiling specs, an action table, weights and
+`make_document` assembles a version-2 dict from tiling specs, an action table, weights and
 parameters, and validates it; `default_document` fills everything from the pinned defaults
 (the `formation.learners` profile ranges, SPEC constants) with zero weights.
 """
@@ -12,7 +12,7 @@ import time
 from typing import Any, Dict, List, Optional, Sequence
 
 from embedded.calibration import default_calibration
-from embedded.estimator import BODY_RADIUS_M, DEFAULT_BEARINGS_RAD, DEFAULT_USE
+from embedded.estimator import BODY_RADIUS_M, DEFAULT_APERTURE_RAD, DEFAULT_BEARINGS_RAD, DEFAULT_USE
 from embedded.tiling import log_spec
 from embedded.weights import FORMAT, PROFILES, VERSION, seal
 
@@ -96,6 +96,7 @@ def default_document(
             "body_radius_m": BODY_RADIUS_M,
             "bearings_rad": bearings,
             "range_m": 0.15,
+            "aperture_rad": DEFAULT_APERTURE_RAD,
             "optimal_distance_m": optimal_distance_m,
             "use": list(DEFAULT_USE),
         },

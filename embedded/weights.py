@@ -21,8 +21,8 @@ from embedded.tiling import KINDS
 
 FORMAT = "formation-weights"
 """Value of the `format` key."""
-VERSION = 1
-"""The only format version this module reads and writes."""
+VERSION = 2
+"""The only format version this module reads and writes (2: estimator v2, `estimator.aperture_rad`)."""
 MAX_FILE_BYTES = 16 * 1024 * 1024
 """Files larger than this are refused before reading."""
 PROFILES = {"full": (9, 9, 49), "embedded": (5, 5, 9)}
@@ -46,9 +46,9 @@ TOP_KEYS = (
     "provenance",
     "checksum",
 )
-"""Every top-level key of a version-1 file (all required, no others)."""
+"""Every top-level key of a version-2 file (all required, no others)."""
 HYPER_KEYS = ("alpha", "eta", "lambda", "gamma", "epsilon", "target")
-ESTIMATOR_KEYS = ("body_radius_m", "bearings_rad", "range_m", "optimal_distance_m", "use")
+ESTIMATOR_KEYS = ("body_radius_m", "bearings_rad", "range_m", "aperture_rad", "optimal_distance_m", "use")
 REWARD_KEYS = ("distance_weight_per_m", "angle_weight_per_rad", "lost_penalty")
 PROVENANCE_KEYS = ("scenario_sha256", "steps", "seed", "follower", "created")
 """Required provenance keys; provenance may carry extra keys, kept verbatim."""
@@ -235,6 +235,9 @@ def validate(doc: Any, *, expect_profile: Optional[str] = None, check_sum: bool 
     _number(est["body_radius_m"], "estimator.body_radius_m", 0.0)
     _numbers(est["bearings_rad"], "estimator.bearings_rad", 8)
     range_m = _number(est["range_m"], "estimator.range_m", 1e-9)
+    aperture = _number(est["aperture_rad"], "estimator.aperture_rad", 0.0, math.pi)
+    if not 0.0 < aperture < math.pi:
+        raise WeightsError("estimator.aperture_rad must lie in (0, pi), got %r" % aperture)
     _number(est["optimal_distance_m"], "estimator.optimal_distance_m", 0.0)
     use = est["use"]
     if not isinstance(use, list) or not use:

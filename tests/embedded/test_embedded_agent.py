@@ -33,13 +33,16 @@ def test_reward_by_hand() -> None:
 
 def test_greedy_step_by_hand() -> None:
     doc = default_document("embedded", optimal_distance_m=0.13)
-    # robot straight ahead: ps0 and ps7 at the same distance -> angular error 0 -> angle tile 2 (of 5)
-    # gap 0.056 m -> centre distance 0.13 -> distance error 0 -> distance tile 2 -> state 2*5+2 = 12
+    # robot straight ahead at centre distance 0.13 m: inside both 70-deg cones of ps0 / ps7 (+-17 deg),
+    # so each reads |c - o| - r = sqrt((0.13 - r cos 17)^2 + (r sin 17)^2) - r -> errors (0, 0)
+    # -> distance tile 2, angle tile 2 (of 5) -> state 2*5+2 = 12
     theta = [0.0] * 225
     theta[12 * 9 + 7] = 1.0  # action 7 = (i_left 2, i_right 1)
     doc["theta"] = theta
     rt = Runtime(doc)
-    raw = _readings([0.056, INF, INF, INF, INF, INF, INF, 0.056])
+    r, b = 0.037, math.radians(17)
+    gap = math.hypot(0.13 - r * math.cos(b), r * math.sin(b)) - r
+    raw = _readings([gap, INF, INF, INF, INF, INF, INF, gap])
     # the integer reading moves the distance by < 1 mm: still the central tile (+-5 mm)
     assert rt.step(raw) == tuple(doc["actions"]["steps_per_s"][7]) == (667, 0)
     de, ae, lost, state, action = rt.last

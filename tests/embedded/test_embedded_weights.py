@@ -88,7 +88,8 @@ def _mutations() -> dict[str, tuple[Callable[[dict[str, Any]], None], str]]:
 
     return {
         "format": (lambda d: d.update(format="other"), "format must be"),
-        "version": (lambda d: d.update(version=2), "unsupported version 2"),
+        "version": (lambda d: d.update(version=1), "unsupported version 1"),
+        "aperture": (lambda d: d["estimator"].update(aperture_rad=3.2), "estimator.aperture_rad"),
         "profile": (lambda d: d.update(profile="huge"), "unknown profile 'huge'"),
         "theta size": (drop_last("theta"), "theta has"),
         "w size": (drop_last("w"), "w has"),

@@ -1,4 +1,4 @@
-"""Error measures: ground truth from poses, and the pinned estimator from IR readings."""
+"""Error measures: ground truth from poses, and estimator v2 from IR readings."""
 
 import math
 
@@ -11,7 +11,7 @@ from formation.sensors.estimator import (
     estimate_from_readings,
     wrap_angle,
 )
-from formation.sensors.proximity import BODY_RADIUS_M, IR_BEARINGS_RAD, RANGE_M, scan
+from formation.sensors.proximity import APERTURE_RAD, BODY_RADIUS_M, IR_BEARINGS_RAD, RANGE_M, scan
 
 R = BODY_RADIUS_M
 
@@ -41,16 +41,20 @@ def test_absolute_bearing_wraps_across_pi():
 
 
 def test_estimate_by_hand_from_two_readings():
-    # ps0 reads 0.03 m, ps7 reads 0.06 m: a0 = 0.8, a7 = 0.6 (range 0.15).
+    # ps0 and ps7 both read 0.03 m: the centre (x, 0) lies inside both 70-deg cones, where
+    # |c - o_k| = d + r, i.e. (x - r cos 17)^2 + (r sin 17)^2 = (0.03 + r)^2.
     d = np.full((1, 8), np.inf)
-    d[0, 0], d[0, 7] = 0.03, 0.06
+    d[0, 0] = d[0, 7] = 0.03
     de, ae, lost = estimate_from_readings(d, optimal_distance=0.1)
     b = math.radians(17)
-    bearing = math.atan2(0.8 * math.sin(-b) + 0.6 * math.sin(b), (0.8 + 0.6) * math.cos(b))
+    x = R * math.cos(b) + math.sqrt((0.03 + R) ** 2 - (R * math.sin(b)) ** 2)
     assert not lost[0]
-    assert de[0] == pytest.approx(0.03 + 2 * R - 0.1)
-    assert ae[0] == pytest.approx(bearing)
-    assert ae[0] < 0  # nearer on the right sensor: to the right
+    assert de[0] == pytest.approx(x - 0.1, abs=1e-12)
+    assert ae[0] == pytest.approx(0.0, abs=1e-12)
+    # nearer on the right sensor: the robot is to the right
+    d[0, 0] = 0.02
+    _, ae, _ = estimate_from_readings(d, optimal_distance=0.1)
+    assert ae[0] < 0
 
 
 def test_lost_and_rear_sensors_are_ignored():
@@ -75,7 +79,7 @@ def test_custom_geometry_arguments():
     assert de[0] == pytest.approx(0.05 + 0.1 - 0.2) and ae[0] == pytest.approx(0.3)
 
 
-def grid_errors():
+def grid_errors(aperture_rad: float):
     """Estimator minus ground truth for a leader placed on a grid in front of a follower."""
     distances = np.linspace(0.08, 0.20, 25)
     bearings = np.radians(np.linspace(-60.0, 60.0, 49))
@@ -84,24 +88,31 @@ def grid_errors():
     for d, b in zip(dd.ravel(), bb.ravel()):
         poses = np.array([[d * math.cos(b), d * math.sin(b), 0.7], [0.0, 0.0, 0.0]])
         truth_d, truth_a = absolute_errors(poses, 0.12)
-        readings = scan(poses, np.zeros((0, 4)))[1:]
-        est_d, est_a, lost = estimate_from_readings(readings, optimal_distance=0.12)
+        readings = scan(poses, np.zeros((0, 4)), aperture_rad=aperture_rad)[1:]
+        est_d, est_a, lost = estimate_from_readings(readings, optimal_distance=0.12, aperture_rad=aperture_rad)
         rows.append((est_d[0] - truth_d[0], est_a[0] - truth_a[0], lost[0]))
     return np.array(rows)
 
 
 def test_estimator_vs_ground_truth_on_grid():
-    err = grid_errors()
+    # 70-deg cones overlap: on this grid two adjacent cones always contain or clip the target,
+    # so the geometric inversion is exact (v1, the activation-weighted mean: 4.4 deg mean error).
+    err = grid_errors(APERTURE_RAD)
     assert not err[:, 2].any()  # 0.08-0.20 m and +-60 deg is inside the sensing area
-    dist, ang = np.abs(err[:, 0]), np.abs(err[:, 1])
-    # The nearest reading is never shorter than the true surface gap along the line of centres,
-    # so the distance estimate can only overestimate.
-    assert err[:, 0].min() > -1e-12
-    # Bounds a bit above what benchmarks/sensors.py --accuracy measures (docs/sensors.md):
-    # distance max 2.9 mm, bearing mean 4.4 deg, max 14.7 deg.
-    assert dist.max() < 0.0031
-    assert math.degrees(ang.mean()) < 4.6
-    assert math.degrees(ang.max()) < 15.0
+    assert np.abs(err[:, 0]).max() < 1e-9
+    assert np.abs(err[:, 1]).max() < 1e-9
+
+
+def test_estimator_vs_ground_truth_on_grid_narrow_cones():
+    # 40-deg cones (the scenarios' default): some placements are seen by one sensor only and fall
+    # back to its axis (error up to half the gap between sensor axes); the rest stay exact.
+    # benchmarks/sensors.py --accuracy --aperture-deg 40: mean 1.14 deg, max 11.0 deg, 0.91 mm.
+    err = grid_errors(math.radians(40))
+    assert not err[:, 2].any()
+    ang = np.degrees(np.abs(err[:, 1]))
+    assert np.abs(err[:, 0]).max() < 0.001
+    assert ang.mean() < 1.2 and ang.max() < 11.5
+    assert np.mean(ang < 1e-6) > 0.6  # most placements exact
 
 
 def test_estimator_exact_dead_ahead_and_on_a_sensor_axis():
@@ -127,23 +138,11 @@ def test_beyond_range_is_lost():
     assert len(IR_BEARINGS_RAD) == 8
 
 
-def sequential_reference(row, use=FRONT_SENSORS, optimal=0.1):
-    """Plain-Python form of the pinned algorithm, summed in sensor order (as embedded/ does)."""
-    nearest, s, c = math.inf, 0.0, 0.0
-    for k in use:
-        nearest = min(nearest, row[k])
-        a = 1.0 - row[k] / RANGE_M
-        if a > 0.0:
-            s += a * math.sin(IR_BEARINGS_RAD[k])
-            c += a * math.cos(IR_BEARINGS_RAD[k])
-    if nearest == math.inf:
-        return 0.0, 0.0, True
-    return nearest + 2.0 * R - optimal, math.atan2(s, c), False
-
-
-def test_bit_identical_to_sequential_python():
-    rng = np.random.default_rng(5)
-    d = np.where(rng.random((3000, 8)) < 0.4, rng.uniform(0.0, 0.16, (3000, 8)), np.inf)
-    de, ae, lost = estimate_from_readings(d, optimal_distance=0.1)
-    for i in range(d.shape[0]):
-        assert (de[i], ae[i], bool(lost[i])) == sequential_reference(d[i].tolist())
+def test_axis_fallback_by_hand_and_aperture_check():
+    # ps1 (-49 deg) alone: the centre is put on its axis at d + r from its apex
+    d = np.full((1, 8), np.inf)
+    d[0, 1] = 0.05
+    de, ae, _ = estimate_from_readings(d, optimal_distance=0.0)
+    assert de[0] == pytest.approx(0.05 + 2 * R) and ae[0] == pytest.approx(math.radians(-49))
+    with pytest.raises(ValueError):
+        estimate_from_readings(d, optimal_distance=0.0, aperture_rad=0.0)
