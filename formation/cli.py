@@ -9,7 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from formation import __version__
+from formation import __version__, export, serve_epuck, transfer
 
 
 class UserError(Exception):
@@ -114,6 +114,9 @@ def build_parser() -> argparse.ArgumentParser:
     report = sub.add_parser("report", help="redraw heatmaps.png and curves.png of a run folder")
     report.add_argument("run_dir")
     report.set_defaults(func=_cmd_report)
+    export.add_parser(sub)
+    transfer.add_parser(sub)
+    serve_epuck.add_parser(sub)
     return parser
 
 
