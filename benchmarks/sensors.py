@@ -3,6 +3,7 @@
     python benchmarks/sensors.py              # median us per scan, R = 2, 5, 9, 17, 33
     python benchmarks/sensors.py --accuracy [--aperture-deg A]  # estimator vs ground truth
     python benchmarks/sensors.py --equivalence  # worst excess of the Pymunk fans (test layouts)
+    python benchmarks/sensors.py --estimator    # estimator v2 cost (numpy, stdlib) vs the v1 formula
 
 Timing: robots scattered in a 1 m box arena (4 thin walls), default sensor profile. The Pymunk
 column casts ``segment_query_first`` rays from every sensor (3 rays per cone like Enki, or a fan
@@ -201,6 +202,26 @@ def accuracy(aperture_rad: float) -> None:
           f" elsewhere {bearing_err[~one].max(initial=0.0):.2f} deg")
 
 
+def estimator_timing() -> None:
+    """Median CPU us per estimate_from_readings call (v2) vs the v1 formula, F followers."""
+    import sys
+
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))
+    from embedded.estimator import Estimator
+
+    readings, _, _ = grid_readings(APERTURE_RAD)
+    rng = np.random.default_rng(0)
+    est = Estimator(body_radius=BODY_RADIUS_M, bearings=IR_BEARINGS_RAD, range_m=RANGE_M, optimal_distance=0.0)
+    print("followers | v2 numpy us/call | v1 formula numpy us/call | v2 embedded (stdlib) us/call")
+    for f in (1, 4, 16):
+        batch = readings[rng.choice(len(readings), f)]
+        rows = batch.tolist()
+        v2 = median_us(lambda: estimate_from_readings(batch, optimal_distance=0.0), number=2000)
+        v1 = median_us(lambda: v1_estimate(batch), number=2000)
+        stdlib = median_us(lambda: [est(r) for r in rows], number=2000)
+        print(f"{f:9d} | {v2:16.1f} | {v1:24.1f} | {stdlib:28.1f}")
+
+
 def equivalence() -> None:
     """Worst fan excess over the equivalence test's 1000 layouts (imports the test module)."""
     import pathlib
@@ -233,10 +254,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--accuracy", action="store_true", help="estimator accuracy, not timing")
     parser.add_argument("--equivalence", action="store_true", help="Pymunk equivalence stats")
+    parser.add_argument("--estimator", action="store_true", help="estimator cost, v2 vs v1")
     parser.add_argument("--aperture-deg", type=float, default=math.degrees(APERTURE_RAD),
                         help="cone aperture for --accuracy (default: the package default)")
     args = parser.parse_args()
-    if args.equivalence:
+    if args.estimator:
+        estimator_timing()
+    elif args.equivalence:
         equivalence()
     elif args.accuracy:
         accuracy(math.radians(args.aperture_deg))
