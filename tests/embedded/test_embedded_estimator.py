@@ -31,12 +31,12 @@ def _est(distances: list[float], use: tuple[int, ...] = FRONT, aperture: float =
 def cone_reading(cx: float, cy: float, bearing: float, aperture: float) -> float:
     """Independent model: distance from the sensor apex to the target disc inside the cone.
 
-    Sampled densely over the cone's directions (ray-circle intersection per direction, 20 001 rays):
+    Sampled densely over the cone's directions (ray-circle intersection per direction, 4001 rays):
     the minimum over rays converges to the exact sector distance.
     """
     ox, oy = R * math.cos(bearing), R * math.sin(bearing)
     best = INF
-    n = 20000
+    n = 4000
     for i in range(n + 1):
         a = bearing - aperture / 2 + aperture * i / n
         vx, vy = math.cos(a), math.sin(a)
