@@ -9,7 +9,8 @@
 3. for each seed, trains scenarios/transfer-target.yaml (5x5/3x3) from scratch (OUT/scratch-sS) and
    from the transferred weights (OUT/transfer-sS, formation.transfer.init_weights);
 4. prints a table: metrics.json stabilisation_step (first step from which the trailing
-   `stabilisation_window` 3x3 share stays >= 95 %), the final windowed 3x3 share, and the ratio
+   `stabilisation_window` 3x3 share stays >= 95 %), the first step at which that share reaches
+   95 % (from curves.npz), the final windowed 3x3 share, and the ratio
    transfer / scratch (a run that never stabilises counts as the full run length, marked ">").
 The same commands by hand: `formation run scenarios/transfer-source.yaml`, `formation export RUN
 --profile embedded -o t.json`, `formation run scenarios/transfer-target.yaml` and `formation
@@ -27,6 +28,8 @@ from pathlib import Path
 
 # benchmarks/embedded.py would shadow the `embedded` package: import from the repository root.
 sys.path[0] = str(Path(__file__).resolve().parents[1])
+
+import numpy as np
 
 from embedded import weights as weights_file
 from formation.export import export_run
@@ -48,6 +51,13 @@ def train(scenario_path: Path, out: Path, *, steps: int | None, seed: int | None
     return trainer.train(progress=False)
 
 
+def first_reach(run_dir: Path, threshold: float = 0.95) -> int | None:
+    """First sampled step at which the trailing stabilisation-window 3x3 share is >= threshold."""
+    with np.load(run_dir / "curves.npz") as curves:
+        above = np.flatnonzero(curves["follower_1/stable_share_3x3"] >= threshold)
+        return int(curves["steps"][above[0]]) if len(above) else None
+
+
 def result(metrics: dict) -> tuple[int | None, float, int]:
     follower = metrics["followers"]["follower_1"]
     return follower["stabilisation_step"], follower["window"]["share_3x3"], metrics["steps"]
@@ -60,6 +70,7 @@ def main() -> None:
     parser.add_argument("--target-steps", type=int, help="override the target scenario's run.steps")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="target-run seeds")
     parser.add_argument("--reuse-source", action="store_true", help="reuse OUT/source if it finished")
+    parser.add_argument("--reuse-targets", action="store_true", help="reuse finished target runs (table only)")
     args = parser.parse_args()
     out = Path(args.out)
     started = time.perf_counter()
@@ -71,19 +82,24 @@ def main() -> None:
     weights_file.dump(doc, str(out / "transfer.json"))
     rows = []
     for seed in args.seeds:
-        scratch = result(train(TARGET, out / f"scratch-s{seed}", steps=args.target_steps, seed=seed))
-        transfer = result(train(TARGET, out / f"transfer-s{seed}", steps=args.target_steps, seed=seed, init=doc))
-        rows.append((seed, scratch, transfer))
+        if not (args.reuse_targets and (out / f"scratch-s{seed}" / "metrics.json").is_file()):
+            train(TARGET, out / f"scratch-s{seed}", steps=args.target_steps, seed=seed)
+        if not (args.reuse_targets and (out / f"transfer-s{seed}" / "metrics.json").is_file()):
+            train(TARGET, out / f"transfer-s{seed}", steps=args.target_steps, seed=seed, init=doc)
+        runs = [out / f"scratch-s{seed}", out / f"transfer-s{seed}"]
+        rows.append((seed, *(result(json.loads((r / "metrics.json").read_text())) + (first_reach(r),) for r in runs)))
     src_step, src_share, src_steps = result(source_metrics)
     print(f"{platform.machine()}, {time.strftime('%Y-%m-%d')}, total wall time {time.perf_counter() - started:.0f} s")
     print(f"source (full 9x9/7x7): {src_steps} steps, stabilised at {src_step}, final window 3x3 share {src_share:.3f}")
-    print("seed | scratch: stabilised at | 3x3 share | transfer: stabilised at | 3x3 share | transfer/scratch")
-    for seed, (s_step, s_share, s_total), (t_step, t_share, t_total) in rows:
+    print("seed | scratch: stabilised at | first >= 95 % | 3x3 share | transfer: stabilised at | first >= 95 %"
+          " | 3x3 share | transfer/scratch (stabilised)")
+    for seed, (s_step, s_share, s_total, s_first), (t_step, t_share, t_total, t_first) in rows:
         s_eff = s_step if s_step is not None else s_total
         t_eff = t_step if t_step is not None else t_total
         mark = (">" if s_step is None else "") + str(s_eff), (">" if t_step is None else "") + str(t_eff)
         ratio = f"{t_eff / s_eff:.1%}" if s_eff else "n/a"
-        print(f"{seed:4d} | {mark[0]:>22} | {s_share:9.3f} | {mark[1]:>23} | {t_share:9.3f} | {ratio}")
+        print(f"{seed:4d} | {mark[0]:>22} | {str(s_first):>13} | {s_share:9.3f} | {mark[1]:>23} | {str(t_first):>13}"
+              f" | {t_share:9.3f} | {ratio}")
 
 
 if __name__ == "__main__":
