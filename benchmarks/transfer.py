@@ -45,9 +45,9 @@ TARGET = ROOT / "scenarios" / "transfer-target.yaml"
 def train(scenario_path: Path, out: Path, *, steps: int | None, seed: int | None = None, init: dict | None = None) -> dict:
     scenario = with_run_overrides(load_scenario(scenario_path), steps=steps, seed=seed)
     trainer = Trainer(scenario, out, record=False)
-    trainer.start()
     if init is not None:
         init_weights(trainer.agents, init)
+    trainer.start()
     return trainer.train(progress=False)
 
 

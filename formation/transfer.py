@@ -115,8 +115,8 @@ def _cmd_run_from(args: argparse.Namespace) -> int:
         if (out / "metrics.json").exists() or (out / "checkpoint").exists():
             raise UserError(f"{out} already holds a run; choose another --out")
         trainer = Trainer(scenario, out, record=not args.no_record)
+        init_weights(trainer.agents, doc)  # before start(): a mismatch leaves no run folder behind
         trainer.start()
-        init_weights(trainer.agents, doc)
         summary = trainer.train(progress=not args.no_progress)
     except (ConfigError, weights_file.WeightsError, ValueError) as error:
         raise UserError(str(error)) from None

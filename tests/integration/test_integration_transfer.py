@@ -104,3 +104,31 @@ def test_init_weights_loads_and_checks() -> None:
     other = GQAgent(Scenario().with_overrides({"learner.profile": "embedded", "state.distance_range": 0.08}).profile())
     with pytest.raises(ValueError, match="distance tiling"):
         init_weights({"f": other}, doc)
+
+
+def test_run_from_cli_starts_from_the_weights(tmp_path) -> None:
+    from pathlib import Path
+
+    from embedded import weights as weights_file
+    from formation.cli import main as cli_main
+    from formation.export import build_document
+    from formation.scenario import load_scenario
+
+    target = Path(__file__).resolve().parents[2] / "scenarios" / "transfer-target.yaml"
+    scenario = load_scenario(target)
+    agent = GQAgent(scenario.profile(), AgentConfig())
+    agent.learner.theta = np.random.default_rng(0).normal(size=225)
+    doc = build_document(scenario, agent, provenance={"scenario_sha256": "", "steps": 0, "seed": 0, "follower": 1,
+                                                       "created": "test"})
+    path = tmp_path / "w.json"
+    weights_file.dump(doc, str(path))
+    wrong = tmp_path / "wrong"
+    source = target.with_name("transfer-source.yaml")
+    assert cli_main(["run-from", str(source), "--init-weights", str(path), "--out", str(wrong), "--no-progress"]) == 2
+    assert not wrong.exists()
+    out = tmp_path / "run"
+    assert cli_main(["run-from", str(target), "--init-weights", str(path), "--steps", "50", "--out", str(out),
+                     "--no-record", "--no-progress"]) == 0
+    learned = GQAgent.load(out / "weights" / "follower_1.npz").learner.theta
+    changed = np.flatnonzero(learned != agent.learner.theta)
+    assert 0 < len(changed) < 225  # the run continued from the file's theta (50 steps touch few features)
