@@ -11,6 +11,10 @@ state:
   source: sensors
 learner:
   profile: embedded
+  # a smaller step size than the default 0.1 for both arms: with 0.1 the transferred policy is
+  # good at once but later degrades for a while (docs/embedded.md, "Transfer"); from scratch
+  # 0.02 stabilises about as fast as 0.1.
+  alpha: 0.02
 run:
   steps: 100000
   seed: 0
