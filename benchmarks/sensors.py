@@ -3,6 +3,7 @@
     python benchmarks/sensors.py              # median us per scan, R = 2, 5, 9, 17, 33
     python benchmarks/sensors.py --accuracy [--aperture-deg A]  # estimator vs ground truth
     python benchmarks/sensors.py --equivalence  # worst excess of the Pymunk fans (test layouts)
+    python benchmarks/sensors.py --estimator    # estimator v2 cost (numpy, stdlib) vs the v1 formula
 
 Timing: robots scattered in a 1 m box arena (4 thin walls), default sensor profile. The Pymunk
 column casts ``segment_query_first`` rays from every sensor (3 rays per cone like Enki, or a fan
@@ -117,6 +118,15 @@ def grid_readings(aperture_rad: float = APERTURE_RAD) -> tuple[np.ndarray, np.nd
     return np.array(readings), np.array(true_d), np.array(true_b)
 
 
+def v1_estimate(readings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The replaced estimator v1: nearest reading + 2r, activation-weighted mean bearing."""
+    front = [0, 1, 2, 5, 6, 7]
+    d = readings[:, front]
+    b = np.asarray(IR_BEARINGS_RAD)[front]
+    a = activation(d)
+    return d.min(axis=1) + 2 * BODY_RADIUS_M, np.arctan2(a @ np.sin(b), a @ np.cos(b))
+
+
 def proposed_estimate(readings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """PROPOSAL, not used by the package: squared-activation bearing + geometric range.
 
@@ -149,8 +159,8 @@ def table_inversion_estimate(
     for d in np.arange(0.074, 0.2101, 0.002):
         for b in np.radians(np.arange(-75.0, 75.01, 1.0)):
             poses = np.array([[d * math.cos(b), d * math.sin(b), 0.0], [0.0, 0.0, 0.0]])
-            readings = scan(poses, np.zeros((0, 4)), aperture_rad=aperture_rad)[1]
-            table.append(activation(readings)[front])
+            scanned = scan(poses, np.zeros((0, 4)), aperture_rad=aperture_rad)[1]
+            table.append(activation(scanned)[front])
             params.append((d, b))
     table_arr, params_arr = np.array(table), np.array(params)
     act = activation(readings)[:, front]
@@ -170,13 +180,17 @@ def summary(name: str, dist_err: np.ndarray, bear_err: np.ndarray) -> None:
 def accuracy(aperture_rad: float) -> None:
     readings, true_d, true_b = grid_readings(aperture_rad)
     print(f"aperture {math.degrees(aperture_rad):.1f} deg")
-    est_d, est_b, lost = estimate_from_readings(readings, optimal_distance=0.0)
+    est_d, est_b, lost = estimate_from_readings(readings, optimal_distance=0.0, aperture_rad=aperture_rad)
     print(f"grid: {len(true_d)} placements (0.08-0.20 m x -60..60 deg), lost: {int(lost.sum())}")
-    summary("pinned", est_d - true_d, est_b - true_b)
+    summary("v2", est_d - true_d, est_b - true_b)
     bands = [(0, 10), (10, 30), (30, 45), (45, 60)]
     for lo, hi in bands:
         sel = (np.degrees(np.abs(true_b)) >= lo) & (np.degrees(np.abs(true_b)) <= hi)
         summary(f" |b| {lo}-{hi}", est_d[sel] - true_d[sel], est_b[sel] - true_b[sel])
+    v1_d, v1_b = v1_estimate(readings)
+    summary("v1", v1_d - true_d, v1_b - true_b)
+    wrong_d, wrong_b, _ = estimate_from_readings(readings, optimal_distance=0.0)
+    summary("v2 @70deg", wrong_d - true_d, wrong_b - true_b)  # aperture not passed: the default
     prop_d, prop_b = proposed_estimate(readings)
     summary("proposed", prop_d - true_d, prop_b - true_b)
     tab_d, tab_b = table_inversion_estimate(readings, aperture_rad)
@@ -184,8 +198,28 @@ def accuracy(aperture_rad: float) -> None:
     one = np.isfinite(readings[:, [0, 1, 2, 5, 6, 7]]).sum(axis=1) == 1
     bearing_err = np.degrees(np.abs(est_b - true_b))
     print(f"placements seen by one front sensor only: {int(one.sum())};"
-          f" pinned max bearing error there {bearing_err[one].max(initial=0.0):.2f} deg,"
+          f" v2 max bearing error there {bearing_err[one].max(initial=0.0):.2f} deg,"
           f" elsewhere {bearing_err[~one].max(initial=0.0):.2f} deg")
+
+
+def estimator_timing() -> None:
+    """Median CPU us per estimate_from_readings call (v2) vs the v1 formula, F followers."""
+    import sys
+
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))
+    from embedded.estimator import Estimator
+
+    readings, _, _ = grid_readings(APERTURE_RAD)
+    rng = np.random.default_rng(0)
+    est = Estimator(body_radius=BODY_RADIUS_M, bearings=IR_BEARINGS_RAD, range_m=RANGE_M, optimal_distance=0.0)
+    print("followers | v2 numpy us/call | v1 formula numpy us/call | v2 embedded (stdlib) us/call")
+    for f in (1, 4, 16):
+        batch = readings[rng.choice(len(readings), f)]
+        rows = batch.tolist()
+        v2 = median_us(lambda: estimate_from_readings(batch, optimal_distance=0.0), number=2000)
+        v1 = median_us(lambda: v1_estimate(batch), number=2000)
+        stdlib = median_us(lambda: [est(r) for r in rows], number=2000)
+        print(f"{f:9d} | {v2:16.1f} | {v1:24.1f} | {stdlib:28.1f}")
 
 
 def equivalence() -> None:
@@ -220,10 +254,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--accuracy", action="store_true", help="estimator accuracy, not timing")
     parser.add_argument("--equivalence", action="store_true", help="Pymunk equivalence stats")
+    parser.add_argument("--estimator", action="store_true", help="estimator cost, v2 vs v1")
     parser.add_argument("--aperture-deg", type=float, default=math.degrees(APERTURE_RAD),
                         help="cone aperture for --accuracy (default: the package default)")
     args = parser.parse_args()
-    if args.equivalence:
+    if args.estimator:
+        estimator_timing()
+    elif args.equivalence:
         equivalence()
     elif args.accuracy:
         accuracy(math.radians(args.aperture_deg))

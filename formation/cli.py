@@ -17,6 +17,9 @@ COMMAND_MODULES = (
     "formation.bench",  # formation bench
     "formation.sweep.cli",  # formation sweep
     "formation.robustness",  # formation robustness
+    "formation.export",  # formation export
+    "formation.transfer",  # formation run-from (start a run from exported weights)
+    "formation.serve_epuck",  # formation serve-epuck
 )
 """Sub-commands that live in their own module, each with an `add_parser(subparsers)`."""
 

@@ -20,7 +20,8 @@ from formation.physics.track import TRACKS, Track
 from formation.physics.world import World, WorldConfig, line_up
 from formation.rewards import follower_reward
 from formation.scenario import Scenario, load_scenario
-from formation.sensors.estimator import absolute_errors, estimate_from_readings
+from embedded.estimator import Estimator
+from formation.sensors.estimator import FRONT_SENSORS, absolute_errors
 from formation.sensors.floor import floor_readings
 from formation.sensors.noise import NoiseConfig, apply_noise
 from formation.sensors.proximity import scan
@@ -164,6 +165,10 @@ class FormationEnv(ParallelEnv):
         self.distance_range = sc.state.distance_range
         self.angle_range = math.radians(sc.state.angle_range_deg)
         self._field_of_view = math.pi / 2 + self.aperture_rad / 2
+        self._estimator = Estimator(
+            body_radius=epuck.BODY_RADIUS_M, bearings=epuck.IR_BEARINGS_RAD, range_m=self.range_m,
+            optimal_distance=self.optimal_distance, use=FRONT_SENSORS, aperture_rad=self.aperture_rad,
+        )
         self._obs_space = spaces.Box(0.0, self.range_m, (8,), np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self._obs_spaces = {agent: self._obs_space for agent in self.possible_agents}
@@ -281,9 +286,12 @@ class FormationEnv(ParallelEnv):
         self.readings = distances
         true_d, true_a = absolute_errors(poses, self.optimal_distance)
         self.true_errors = truth = _pairs(true_d, true_a)
-        est_d, est_a, lost = estimate_from_readings(
-            distances[1:], body_radius=epuck.BODY_RADIUS_M, range_m=self.range_m, optimal_distance=self.optimal_distance
-        )
+        # the robot's own estimator (embedded.estimator, plain floats: ~9x faster than the numpy
+        # estimate_from_readings for a few followers; the two agree to 1e-12, tests/integration)
+        estimates = [self._estimator(row) for row in distances[1:].tolist()]
+        est_d = np.array([e[0] for e in estimates])
+        est_a = np.array([e[1] for e in estimates])
+        lost = np.array([e[2] for e in estimates])
         self.estimated_errors = _pairs(est_d, est_a)
         self.sensed = ~lost
         distance = true_d + self.optimal_distance

@@ -104,8 +104,8 @@ class Noise(_Frozen):
 class Sensors(_Frozen):
     range_m: float = Field(0.15, gt=0.01, le=1.0)
     """IR cone range from the body surface, m (the poster's V-REP cones: ~15 cm)."""
-    aperture_deg: float = Field(40.0, gt=0.0, le=180.0)
-    """Full opening angle of each IR cone, degrees."""
+    aperture_deg: float = Field(70.0, gt=0.0, lt=180.0)
+    """Full opening angle of each IR cone, degrees (70: the estimator inverts the cones exactly; docs/sensors.md)."""
     noise: Noise = Noise()
     """Sensor noise hooks, all off by default."""
 

@@ -36,7 +36,7 @@ CASES = {
     "truncated": (lambda p: p.write_bytes(p.read_bytes()[:200]), ["not JSON or truncated"]),
     "binary": (lambda p: p.write_bytes(b"\x00\xff\x13" * 50), ["not UTF-8"]),
     "checksum-mismatch": (lambda p: _edit(p, lambda d: d["theta"].__setitem__(0, 1.5), reseal=False), ["checksum mismatch"]),
-    "wrong-version": (lambda p: _edit(p, lambda d: d.update(version=2), reseal=True), ["unsupported version 2"]),
+    "wrong-version": (lambda p: _edit(p, lambda d: d.update(version=99), reseal=True), ["unsupported version 99"]),
     "unknown-profile": (lambda p: _edit(p, lambda d: d.update(profile="huge"), reseal=True), ["unknown profile 'huge'"]),
     "wrong-shape": (lambda p: _edit(p, lambda d: d.update(theta=d["theta"][:-1]), reseal=True), ["theta has 224 entries, expected 225"]),
     "nan-weight": (lambda p: p.write_text(p.read_text().replace('"theta": [\n  0.0', '"theta": [\n  NaN', 1)), ["non-finite number"]),
