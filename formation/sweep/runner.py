@@ -5,7 +5,7 @@ Output folder layout:
     sweep.yaml        copy of the sweep file that was run
     trials/<trial>/   one run folder per trial (the `formation run` layout, + error.txt on failure)
     results.csv       one row per trial (formation.sweep.aggregate)
-    summary.png       mean and 95 % CI per combination (formation.sweep.plot)
+    summary.png       mean and 95 % CI per combination (formation.report)
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ def run_sweep(
     summaries = summarise(sweep, rows)
     plot_path = None
     if plot and any(s.ok for s in summaries):
-        from formation.sweep.plot import draw_summary
+        from formation.report import draw_summary
 
         plot_path = draw_summary(sweep, summaries, out_dir / "summary.png")
     ordered = {trial.name: outcomes[trial.name] for trial in sweep.trials if trial.name in outcomes}

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from formation.sweep.aggregate import columns, format_table, summarise, trial_row, write_csv
-from formation.sweep.plot import draw_summary, x_positions
+from formation.report import draw_summary, x_positions
 from formation.sweep.spec import load_sweep
 from formation.sweep.stats import t975
 from formation.sweep.trial import TrialOutcome
@@ -97,7 +97,7 @@ def test_x_positions_for_non_numeric_grids(tmp_path):
 
 
 def test_plot_keeps_its_x_range_when_nothing_stabilised(sweep):
-    from formation.sweep.plot import summary_figure
+    from formation.report import summary_figure
 
     rows = [trial_row(t, TrialOutcome(t.name, "ran"), fake_metrics([0.4], [0.1], [None])) for t in sweep.trials]
     summaries = summarise(sweep, rows)
