@@ -81,12 +81,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _print_summary(summary: dict, out: Path) -> None:
+    """The results table: learner-state shares over the trailing window, ground truth beside them."""
     print(f"{summary['steps']} steps in {summary['wall_time_s']:.1f} s ({summary['steps_per_second']:.0f} steps/s) -> {out}")
-    print(f"{'follower':<12}{'optimal cell':>14}{'3x3 (window)':>14}{'3x3 (all)':>11}{'stabilised at':>15}{'losses':>8}{'contacts':>9}")
+    print(f"{'follower':<12}{'optimal cell':>13}{'3x3':>8}{'3x3 (all)':>11}{'true opt.':>11}{'true 3x3':>10}"
+          f"{'in band':>9}{'stabilised at':>15}{'losses':>8}{'contacts':>9}{'smooth':>8}")
     for agent, f in summary["followers"].items():
         stable = f["stabilisation_step"]
-        print(f"{agent:<12}{f['window']['share_optimal_cell']:>14.1%}{f['window']['share_3x3']:>14.1%}"
-              f"{f['all']['share_3x3']:>11.1%}{stable if stable is not None else 'never':>15}{f['losses']:>8}{f['collisions']:>9}")
+        truth = f["ground_truth"].get("window", f["ground_truth"]["all"])
+        ratio = f.get("smoothness_ratio_to_leader")
+        print(f"{agent:<12}{f['window']['share_optimal_cell']:>13.1%}{f['window']['share_3x3']:>8.1%}"
+              f"{f['all']['share_3x3']:>11.1%}{truth['share_optimal_cell']:>11.1%}{truth['share_3x3']:>10.1%}"
+              f"{f['window']['time_in_band']:>9.1%}{stable if stable is not None else 'never':>15}{f['losses']:>8}"
+              f"{f['collisions']:>9}{ratio if ratio is None else format(ratio, '.2f'):>8}")
 
 
 def _cmd_world(args: argparse.Namespace) -> int:
@@ -111,6 +117,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
         raise UserError(str(error)) from None
     for path in paths:
         print(path)
+    import json
+
+    _print_summary(json.loads((run_dir / "metrics.json").read_text()), run_dir)
     return 0
 
 

@@ -11,7 +11,8 @@ sample. Windowed values are exact over whole chunks (the window is rounded to ch
   visits (n_d x n_a counts), share_optimal_cell, share_3x3, most_visited_cell [i_d, i_a],
   most_visited_share, time_in_band, mean_reward, mean_abs_distance_error_m,
   mean_abs_angular_error_rad; per follower overall: losses, collisions, smoothness,
-  smoothness_ratio_to_leader, ground_truth (same shares computed on the true state).
+  smoothness_ratio_to_leader, ground_truth.{all,window} (the same shares computed on the
+  true state tiles).
 """
 
 from __future__ import annotations
@@ -259,6 +260,7 @@ class MetricsTracker:
         followers = {}
         for i, agent in enumerate(self.agent_ids):
             true_visits = self.all.true_visits[i].reshape(self.n_distance, self.n_angle)
+            true_window = self.window.true_visits[i].reshape(self.n_distance, self.n_angle)
             followers[agent] = {
                 "window": self._section(self.window, i),
                 "all": self._section(self.all, i),
@@ -267,7 +269,10 @@ class MetricsTracker:
                 "collisions": int(self.collisions[i]),
                 "smoothness": float(smooth[i + 1]),
                 "smoothness_ratio_to_leader": float(smooth[i + 1] / smooth[0]) if smooth[0] > 0 else None,
-                "ground_truth": {"all": {"visits": true_visits.tolist(), **histogram_shares(true_visits)}},
+                "ground_truth": {
+                    "all": {"visits": true_visits.tolist(), **histogram_shares(true_visits)},
+                    "window": {"visits": true_window.tolist(), **histogram_shares(true_window)},
+                },
             }
         return {
             "steps": int(self.steps),
