@@ -1,0 +1,190 @@
+"""Buzz-wire training scenarios: a frozen pydantic schema read through formation.yamlconfig.
+
+`load_scenario(path)` returns a :class:`Scenario` or raises ``ConfigError`` whose lines read
+``file:line:column: field: message``. Sections: ``env`` (every BuzzWireEnv keyword, Table C.3
+defaults), ``learner`` (GQ(lambda) and the tiling) and ``run`` (steps, seed, validation).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from buzzwire.config import BuzzWireConfig
+from buzzwire.tiling import TILINGS
+from formation.yamlconfig import ConfigError, load_model
+
+__all__ = ["ConfigError", "EnvSection", "LearnerSection", "RunSection", "Scenario", "load_scenario"]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
+
+
+class EnvSection(_Frozen):
+    """Every BuzzWireEnv keyword (Table C.3 names and defaults); checked again by BuzzWireConfig."""
+
+    amp_max: float = 10.0
+    """a_max: maximum amplitude of the sine wires."""
+    diameter: float = 10.0
+    """d_loop: diameter of the loop."""
+    distance_roi: float = 5.0
+    """d_roi: radius of the half circle ahead of the loop that defines phi."""
+    eval_episodes: int | None = None
+    """Number of fixed validation wires (the training env itself always draws fresh wires)."""
+    goal: float = 100.0
+    """d_goal: distance from the start to the finish."""
+    length: float = 1.0
+    """t_loop: thickness of the loop."""
+    n_checkpoints: int = 1
+    """Number of checkpoints between start and goal."""
+    n_ele_wall: int = 1000
+    """Number of points of the two end walls."""
+    n_ele_wire: int = 1000
+    """Number of points of a generated wire."""
+    n_enc_angle: int = 11
+    """One-hot segments of phi."""
+    n_enc_circle: int = 21
+    """One-hot segments of theta."""
+    n_enc_line: int = 9
+    """One-hot segments of each edge BD, AC."""
+    n_waves_max: float = 2.0
+    """Maximum number of sine periods over the goal distance."""
+    obs_ele_h: int = 32
+    """Camera image height, pixels (image variants only)."""
+    obs_ele_w: int = 32
+    """Camera image width, pixels (image variants only)."""
+    obs_pixel_size_h: float = 1.0
+    """World height of one camera pixel (image variants only)."""
+    obs_pixel_size_w: float = 1.0
+    """World width of one camera pixel (image variants only)."""
+    percent_sine: float = 0.5
+    """Probability that a 'switched' wire is a sine wire."""
+    reset_mode: Literal["prev_pos", "checkpoint", "start"] = "prev_pos"
+    """Where the loop goes after a hit."""
+    reward_checkpoint: float = 0.0
+    """Reward the first time each checkpoint is reached."""
+    reward_finish: float = 1000.0
+    """Reward for reaching the finish without a hit."""
+    reward_hit: float = -100.0
+    """Reward of a move that hits the wire or a wall."""
+    reward_progress: float = 0.0
+    """Progress reward (policy A: 2000, policy B: 0)."""
+    seed: int | None = None
+    """If set, every training episode uses the single wire of this seed."""
+    thickness: float = 1.0
+    """r_wire: radius of the wire."""
+    theta_step: float = math.pi / 36.0
+    """Rotation of one rotating action, rad."""
+    wire_set: str = "switched"
+    """'sine', 'corner', 'switched' or a named wire."""
+    x_step: float = 1.0
+    """Longitudinal translation of one action."""
+    y_step: float = 1.0
+    """Lateral translation of one action."""
+    frame: Literal["local", "global"] = "local"
+    """Moves in the loop frame (v3) or the global frame (v1)."""
+    observation: Literal["features"] = "features"
+    """GQ(lambda) trains on the one-hot features only."""
+
+    @model_validator(mode="after")
+    def _valid_env(self) -> EnvSection:
+        BuzzWireConfig(**self.model_dump())  # the env's own checks (ValueError -> file:line)
+        return self
+
+    def config(self) -> BuzzWireConfig:
+        """The validated env parameters."""
+        return BuzzWireConfig(**self.model_dump())
+
+
+class LearnerSection(_Frozen):
+    """Epsilon-greedy Greedy-GQ(lambda) over a tiling of the one-hot features."""
+
+    tiling: str = "joint"
+    """Feature tiling: a name in buzzwire.tiling.TILINGS."""
+    alpha: float = Field(0.1, gt=0.0, le=1.0)
+    """Step size at step 0, divided by the number of tilings (each active feature has value 1)."""
+    alpha_end: float | None = Field(None, gt=0.0, le=1.0)
+    """Step size from alpha_decay_steps on (None = constant alpha); linear in between."""
+    alpha_decay_steps: int = Field(0, ge=0)
+    """Steps of the linear step-size decay."""
+    eta: float = Field(0.0, ge=0.0)
+    """Relative step size of the secondary weights w (0 = Watkins' Q(lambda))."""
+    lam: float = Field(0.9, ge=0.0, le=1.0)
+    """Trace decay lambda."""
+    gamma: float = Field(0.99, ge=0.0, le=1.0)
+    """Discount gamma (0 on the finish)."""
+    epsilon_start: float = Field(1.0, ge=0.0, le=1.0)
+    """Behaviour epsilon at step 0."""
+    epsilon_end: float = Field(0.05, ge=0.0, le=1.0)
+    """Behaviour epsilon from epsilon_decay_steps on."""
+    epsilon_decay_steps: int = Field(100_000, ge=0)
+    """Steps of the linear epsilon decay."""
+    target_epsilon: float = Field(0.0, ge=0.0, le=1.0)
+    """Epsilon of the target policy (0 = greedy target, Greedy-GQ(lambda))."""
+    initial_q: float = 0.0
+    """Initial value of every theta entry, divided by the number of tilings (Q at start)."""
+
+    @model_validator(mode="after")
+    def _known_tiling(self) -> LearnerSection:
+        if self.tiling not in TILINGS:
+            raise ValueError(f"unknown tiling {self.tiling!r}; choose one of {sorted(TILINGS)}")
+        return self
+
+    def step_size(self, step: int) -> float:
+        """Step size (before the division by the number of tilings) at a training step."""
+        if self.alpha_end is None:
+            return self.alpha
+        if step >= self.alpha_decay_steps:
+            return self.alpha_end
+        return self.alpha + (self.alpha_end - self.alpha) * step / self.alpha_decay_steps
+
+    def epsilon(self, step: int) -> float:
+        """Behaviour epsilon at a training step (linear from start to end, then constant)."""
+        if step >= self.epsilon_decay_steps:
+            return self.epsilon_end
+        return self.epsilon_start + (self.epsilon_end - self.epsilon_start) * step / self.epsilon_decay_steps
+
+
+class RunSection(_Frozen):
+    """Length, seed and validation of a training run."""
+
+    steps: int = Field(500_000, ge=1)
+    """Training env steps."""
+    seed: int = 0
+    """Seed of the training env's wires and of the behaviour policy."""
+    validation_interval: int = Field(50_000, ge=1)
+    """Greedy validation every this many training steps (and at the end)."""
+    validation_episodes: int | None = Field(None, ge=1)
+    """Validation wires per validation (default: env.eval_episodes, else 100)."""
+    recorded_episodes: int = Field(3, ge=0)
+    """Validation episodes logged to validation.rrd at the final validation."""
+    max_episode_steps: int = Field(400, ge=1)
+    """Episode step limit (thesis Sec. 4.4: 400)."""
+
+
+class Scenario(_Frozen):
+    """A buzz-wire training scenario."""
+
+    env: EnvSection = EnvSection()
+    """BuzzWireEnv keywords."""
+    learner: LearnerSection = LearnerSection()
+    """GQ(lambda) settings."""
+    run: RunSection = RunSection()
+    """Run length and validation."""
+
+    @property
+    def n_validation(self) -> int:
+        """Number of validation wires."""
+        if self.run.validation_episodes is not None:
+            return self.run.validation_episodes
+        return self.env.eval_episodes or 100
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario YAML file (ConfigError with file:line:col on bad input)."""
+    return load_model(Scenario, path)
+

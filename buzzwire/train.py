@@ -1,0 +1,195 @@
+"""Training loop: epsilon-greedy GQ(lambda) on BuzzWire (local frame, one-hot features).
+
+`train(scenario, out_dir)` runs ``scenario.run.steps`` env steps on fresh random wires (the
+training env ignores ``eval_episodes``: it never sees the validation wires), validates the
+greedy policy every ``validation_interval`` steps (and at the end) on the fixed validation
+wires, and writes the run folder:
+
+| file | content |
+|---|---|
+| `weights.npz` | the agent (:meth:`TiledGQAgent.save`, versioned, no pickle), with the scenario JSON |
+| `scenario.json` | the resolved scenario |
+| `metrics.json` | training windows and validations (see :func:`window_summary`), wall time, steps/s |
+| `curves.png` | episode length and mean/max/min return, training and validation (report.py) |
+| `validation.rrd` | rerun recording of a few final validation episodes (recording.py) |
+
+A training episode ends at the finish (gamma = 0) or after ``max_episode_steps`` (a time-out:
+the last update bootstraps, then the traces are reset).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from buzzwire.agent import TiledGQAgent
+from buzzwire.env import BuzzWireEnv
+from buzzwire.evaluate import EpisodeResult, evaluate, summarise
+from buzzwire.scenario import Scenario
+from buzzwire.tiling import FeatureTiler
+
+METRICS_VERSION = 1
+"""Version of the metrics.json layout."""
+
+
+def make_env(scenario: Scenario) -> BuzzWireEnv:
+    """The bare env of the scenario with fresh wires every episode (eval_episodes ignored)."""
+    return BuzzWireEnv(**{**scenario.env.model_dump(), "eval_episodes": None})
+
+
+def validation_set(scenario: Scenario) -> list[np.ndarray]:
+    """The scenario's fixed validation wires (the env's own eval_episodes set, in order)."""
+    env = BuzzWireEnv(**{**scenario.env.model_dump(), "eval_episodes": scenario.n_validation})
+    wires = []
+    for _ in range(scenario.n_validation):
+        env.reset()
+        wires.append(np.array(env.wire))
+    return wires
+
+
+def make_agent(scenario: Scenario, sizes: tuple[int, ...]) -> TiledGQAgent:
+    """A fresh agent from the scenario's learner section."""
+    learner = scenario.learner
+    return TiledGQAgent(
+        FeatureTiler.named(learner.tiling, sizes),
+        alpha=learner.alpha,
+        eta=learner.eta,
+        gamma=learner.gamma,
+        lam=learner.lam,
+        target_epsilon=learner.target_epsilon,
+        initial_q=learner.initial_q,
+        tiling_name=learner.tiling,
+    )
+
+
+@dataclass
+class TrainingLog:
+    """Training episodes since the last validation, and the history of summaries."""
+
+    window: list[EpisodeResult] = field(default_factory=list)
+    """Episodes completed since the last summary."""
+    training: list[dict[str, Any]] = field(default_factory=list)
+    """One summary per validation interval (training episodes of that interval)."""
+    validation: list[dict[str, Any]] = field(default_factory=list)
+    """One greedy validation summary per interval."""
+
+
+def window_summary(results: list[EpisodeResult], step: int, epsilon: float) -> dict[str, Any]:
+    """Summary of the training episodes of one interval, tagged with the step and epsilon."""
+    base: dict[str, Any] = {"step": step, "epsilon": epsilon}
+    if not results:
+        return {**base, "episodes": 0}
+    return {**base, **summarise(results)}
+
+
+def train_steps(
+    env: BuzzWireEnv,
+    agent: TiledGQAgent,
+    scenario: Scenario,
+    rng: np.random.Generator,
+    *,
+    on_interval: Callable[[int, float], None],
+    log: TrainingLog,
+    on_progress: Callable[[int], None] = lambda n: None,
+) -> None:
+    """The training loop proper: ``scenario.run.steps`` steps, ``on_interval(step, epsilon)``
+    every ``validation_interval`` steps and at the end, ``on_progress(n)`` every 1000 steps."""
+    run, learner = scenario.run, scenario.learner
+    max_steps, interval = run.max_episode_steps, run.validation_interval
+    obs, _ = env.reset(seed=run.seed)
+    agent.reset_episode()
+    rows = agent.rows(obs)
+    q = agent.q_values(rows)
+    length, total, hits = 0, 0.0, 0
+    epsilon = learner.epsilon(0)
+    decaying_alpha = learner.alpha_end is not None
+    for step in range(1, run.steps + 1):
+        epsilon = learner.epsilon(step - 1)
+        if decaying_alpha:
+            agent.set_step_size(learner.step_size(step - 1))
+        action, rho = agent.act(q, epsilon, rng)
+        obs, reward, finished, _, info = env.step(action)
+        length += 1
+        total += reward
+        hits += info["hit"]
+        if finished:
+            agent.learn(rows, action, reward, rho, None, None)
+        else:
+            next_rows = agent.rows(obs)
+            next_q = agent.q_values(next_rows)
+            agent.learn(rows, action, reward, rho, next_rows, next_q)
+            rows, q = next_rows, agent.q_values(next_rows)  # q after the update
+        if finished or length >= max_steps:
+            log.window.append(EpisodeResult(length, total, finished, hits))
+            obs, _ = env.reset()
+            agent.reset_episode()
+            rows = agent.rows(obs)
+            q = agent.q_values(rows)
+            length, total, hits = 0, 0.0, 0
+        if step % 1000 == 0:
+            on_progress(1000)
+        if step % interval == 0 or step == run.steps:
+            on_interval(step, epsilon)
+    on_progress(run.steps % 1000)
+
+
+def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> dict[str, Any]:
+    """Train, validate and write the run folder; return the metrics dict (also metrics.json)."""
+    from tqdm import tqdm
+
+    from buzzwire import recording, report
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    env = make_env(scenario)
+    eval_env = make_env(scenario)
+    wires = validation_set(scenario)
+    agent = make_agent(scenario, env.config.feature_sizes)
+    rng = np.random.default_rng(scenario.run.seed)
+    log = TrainingLog()
+    bar = tqdm(total=scenario.run.steps, unit="step", disable=not progress, dynamic_ncols=True)
+    started = time.perf_counter()
+    eval_seconds = 0.0
+
+    def on_interval(step: int, epsilon: float) -> None:
+        nonlocal eval_seconds
+        t0 = time.perf_counter()
+        log.training.append(window_summary(log.window, step, epsilon))
+        log.window.clear()
+        summary = summarise(evaluate(eval_env, agent, wires, max_steps=scenario.run.max_episode_steps))
+        log.validation.append({"step": step, **summary})
+        eval_seconds += time.perf_counter() - t0
+        bar.set_postfix(val_finish=f"{summary['finish_rate']:.2f}", val_hits=summary["hits"])
+
+    train_steps(env, agent, scenario, rng, on_interval=on_interval, log=log, on_progress=bar.update)
+    bar.close()
+    wall = time.perf_counter() - started
+    train_seconds = wall - eval_seconds
+    scenario_json = scenario.model_dump_json()
+    agent.save(out / "weights.npz", scenario=scenario_json)
+    (out / "scenario.json").write_text(json.dumps(json.loads(scenario_json), indent=2) + "\n")
+    metrics = {
+        "metrics_version": METRICS_VERSION,
+        "steps": scenario.run.steps,
+        "seed": scenario.run.seed,
+        "wall_time_s": wall,
+        "training_time_s": train_seconds,
+        "validation_time_s": eval_seconds,
+        "steps_per_s": scenario.run.steps / train_seconds if train_seconds > 0 else None,
+        "training": log.training,
+        "validation": log.validation,
+        "final_validation": log.validation[-1],
+    }
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    report.draw_curves(metrics, out / "curves.png")
+    recording.record_validation(
+        out / "validation.rrd", eval_env, agent, wires[: scenario.run.recorded_episodes],
+        max_steps=scenario.run.max_episode_steps,
+    )
+    return metrics

@@ -1,0 +1,29 @@
+# Buzz-wire, thesis policy B (no progress reward): App. D env settings, BuzzWire-v3 (local frame, one-hot features).
+# Train: buzzwire train scenarios/buzzwire-policy-b.yaml   (see docs/buzzwire-training.md)
+env:
+  amp_max: 20.0
+  eval_episodes: 100          # the fixed validation set; training always draws fresh wires
+  percent_sine: 0.75
+  reward_finish: 2000.0
+  reward_hit: -100.0
+  reward_progress: 0.0
+  theta_step: 0.17453292519943295   # pi / 18 (10 degrees)
+  # obs_ele_h/w 256 and obs_pixel_size 1/8 of App. D only matter for the image variants (v0, v2)
+learner:
+  tiling: joint               # d_BD x d_AC x phi, each with a "no crossing" value
+  alpha: 0.1
+  alpha_end: 0.01
+  alpha_decay_steps: 400000
+  eta: 0.0
+  lam: 0.9
+  gamma: 0.99
+  epsilon_start: 1.0
+  epsilon_end: 0.05
+  epsilon_decay_steps: 20000
+  target_epsilon: 0.0         # greedy target: Greedy-GQ(lambda)
+run:
+  steps: 500000
+  seed: 0
+  validation_interval: 50000
+  validation_episodes: 100
+  recorded_episodes: 3
