@@ -47,7 +47,6 @@ class TiledGQAgent:
         n_features = tiler.n_rows * N_ACTIONS
         theta = np.full(n_features, initial_q / self.n_tilings)
         self.learner = GQLambda(n_features, alpha / self.n_tilings, eta, theta=theta)
-        self._theta2d = self.learner.theta.reshape(tiler.n_rows, N_ACTIONS)  # a view: learn() updates it
         self._ones = [1.0] * self.n_tilings
 
     # -- values and actions -----------------------------------------------------------------
@@ -57,9 +56,11 @@ class TiledGQAgent:
 
     def q_values(self, rows: list[int]) -> list[float]:
         """Q(s, a) for all actions of the state with these active rows."""
+        theta = self.learner.theta  # read each call: assigning learner.theta replaces the array
         if len(rows) == 1:
-            return self._theta2d[rows[0]].tolist()
-        return self._theta2d[rows].sum(axis=0).tolist()
+            start = rows[0] * N_ACTIONS
+            return theta[start : start + N_ACTIONS].tolist()
+        return theta.reshape(-1, N_ACTIONS)[rows].sum(axis=0).tolist()
 
     def greedy_action(self, rows: list[int]) -> int:
         """Greedy action, ties to the lowest index (deterministic evaluation)."""

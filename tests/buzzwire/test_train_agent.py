@@ -1,0 +1,123 @@
+"""The tiled GQ(lambda) agent: values, behaviour/target probabilities, updates by hand, weights file."""
+
+import numpy as np
+import pytest
+
+from buzzwire.agent import N_ACTIONS, TiledGQAgent
+from buzzwire.tiling import FeatureTiler
+
+SIZES = (9, 9, 21, 11)
+
+
+class ScriptedRandom:
+    """Stands in for numpy's Generator: returns the given uniforms in order."""
+
+    def __init__(self, *values):
+        self.values = list(values)
+
+    def random(self):
+        return self.values.pop(0)
+
+
+def make(tiling="joint_pairs", **kw):
+    args = dict(alpha=0.4, eta=0.0, gamma=0.9, lam=0.5)
+    args.update(kw)
+    return TiledGQAgent(FeatureTiler.named(tiling, SIZES), tiling_name=tiling, **args)
+
+
+def test_q_values_sum_the_active_rows():
+    agent = make()
+    agent.learner.theta = np.random.default_rng(1).normal(size=agent.learner.n_features)
+    rows = agent.tiler.rows((4, 2, 10, 5))
+    dense = np.zeros(agent.learner.n_features)
+    for a in range(N_ACTIONS):
+        phi = np.zeros_like(dense)
+        phi[[r * N_ACTIONS + a for r in rows]] = 1.0
+        dense[a] = agent.learner.theta @ phi
+    assert agent.q_values(rows) == pytest.approx(dense[:N_ACTIONS], abs=1e-12)
+    q = agent.q_values(rows)
+    assert agent.greedy_action(rows) == int(np.argmax(q))
+
+
+def test_initial_q_and_alpha_are_shared_over_the_tilings():
+    agent = make(initial_q=100.0)  # 4 tilings
+    assert agent.q_values(agent.tiler.rows((0, 0, 0, 0))) == pytest.approx([100.0] * N_ACTIONS)
+    assert agent.learner.alpha == pytest.approx(0.1)
+    agent.set_step_size(0.2)
+    assert agent.learner.alpha == pytest.approx(0.05)
+
+
+def test_act_rho_greedy_exploring_and_ties():
+    agent = make()
+    q = [0.0] * N_ACTIONS
+    q[5] = 1.0
+    eps = 0.2
+    # exploit: the greedy action, rho = pi / b = 1 / (eps / 27 + 1 - eps)
+    action, rho = agent.act(q, eps, ScriptedRandom(0.5))
+    assert action == 5 and rho == pytest.approx(1.0 / (eps / 27 + 1 - eps))
+    # explore onto a non-greedy action (uniform 0.99 -> action 26): rho = 0
+    action, rho = agent.act(q, eps, ScriptedRandom(0.1, 0.99))
+    assert action == 26 and rho == 0.0
+    # two tied maxima: the second uniform picks one, pi = 1/2, b = eps/27 + (1 - eps)/2
+    q[7] = 1.0
+    action, rho = agent.act(q, eps, ScriptedRandom(0.5, 0.75))
+    assert action == 7 and rho == pytest.approx(0.5 / (eps / 27 + (1 - eps) / 2))
+
+
+def test_expected_next_splits_ties_and_handles_an_epsilon_target():
+    agent = make()
+    rows = [3, 1250]
+    q = [0.0] * N_ACTIONS
+    q[2] = q[9] = 4.0
+    indices, values = agent.expected_next(rows, q)
+    assert sorted(zip(indices, values)) == sorted(
+        [(3 * 27 + 2, 0.5), (3 * 27 + 9, 0.5), (1250 * 27 + 2, 0.5), (1250 * 27 + 9, 0.5)]
+    )
+    soft = make(target_epsilon=0.3)
+    indices, values = soft.expected_next([3], q)
+    assert indices == [3 * 27 + a for a in range(27)]
+    assert values[2] == pytest.approx(0.3 / 27 + 0.7 / 2) and values[0] == pytest.approx(0.3 / 27)
+    assert sum(values) == pytest.approx(1.0)
+
+
+def test_two_updates_by_hand():
+    agent = make(tiling="joint")  # one tiling: alpha 0.4, gamma 0.9, lambda 0.5, eta 0
+    s, s2 = agent.tiler.rows((4, 4, 0, 5)), agent.tiler.rows((4, 5, 0, 5))
+    # step 1: s --a=16--> s2, r = -100, rho = 1. delta = -100; e = phi; theta[s,16] = 0.4 * -100 = -40
+    # (all Q(s2) are 0 and tied, so phi_bar spreads 1/27 over s2 and contributes 0)
+    agent.learn(s, 16, -100.0, 1.0, s2, agent.q_values(s2))
+    theta = agent.learner.theta.reshape(-1, 27)
+    assert theta[s[0], 16] == pytest.approx(-40.0)
+    # trace after the step: gamma * lambda * 1 = 0.45 on (s, 16)
+    # step 2: s2 --a=3--> finish, r = 2000, rho = 1. delta = 2000 - 0 = 2000;
+    # e = 1 * 0.45 on (s,16) + 1 on (s2,3); theta += 0.4 * 2000 * e
+    agent.learn(s2, 3, 2000.0, 1.0, None, None)
+    assert theta[s2[0], 3] == pytest.approx(800.0)
+    assert theta[s[0], 16] == pytest.approx(-40.0 + 0.4 * 2000 * 0.45)
+    assert np.count_nonzero(theta) == 2
+
+
+def test_weights_file_round_trip_and_errors(tmp_path):
+    agent = make(target_epsilon=0.1)
+    agent.learner.theta = np.random.default_rng(2).normal(size=agent.learner.n_features)
+    agent.learner.w = np.random.default_rng(3).normal(size=agent.learner.n_features)
+    path = tmp_path / "weights.npz"
+    agent.save(path, scenario='{"a": 1}')
+    loaded, extra = TiledGQAgent.load(path)
+    assert extra == {"scenario": '{"a": 1}'}
+    assert loaded.tiler == agent.tiler and loaded.tiling_name == "joint_pairs"
+    assert np.array_equal(loaded.learner.theta, agent.learner.theta)
+    assert np.array_equal(loaded.learner.w, agent.learner.w)
+    assert (loaded.gamma, loaded.lam, loaded.target_epsilon) == (0.9, 0.5, 0.1)
+    assert loaded.learner.alpha == pytest.approx(agent.learner.alpha)
+    data = dict(np.load(path))
+    data["format_version"] = np.array(2)
+    np.savez(tmp_path / "v2.npz", **data)
+    with pytest.raises(ValueError, match="format version 2, this code reads version 1"):
+        TiledGQAgent.load(tmp_path / "v2.npz")
+    np.savez(tmp_path / "other.npz", theta=np.zeros(3))
+    with pytest.raises(ValueError, match="not a buzzwire.TiledGQAgent"):
+        TiledGQAgent.load(tmp_path / "other.npz")
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a weights file"):
+        TiledGQAgent.load(tmp_path / "junk.npz")
