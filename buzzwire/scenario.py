@@ -14,10 +14,13 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from buzzwire.config import BuzzWireConfig
-from buzzwire.tiling import TILINGS
 from formation.yamlconfig import ConfigError, load_model
 
 __all__ = ["ConfigError", "EnvSection", "LearnerSection", "RunSection", "Scenario", "load_scenario"]
+
+
+TilingName = Literal["concat", "joint", "joint_theta", "joint_pairs"]
+"""The names of buzzwire.tiling.TILINGS (a test keeps them in step)."""
 
 
 class _Frozen(BaseModel):
@@ -103,7 +106,7 @@ class EnvSection(_Frozen):
 class LearnerSection(_Frozen):
     """Epsilon-greedy Greedy-GQ(lambda) over a tiling of the one-hot features."""
 
-    tiling: str = "joint"
+    tiling: TilingName = "joint_pairs"
     """Feature tiling: a name in buzzwire.tiling.TILINGS."""
     alpha: float = Field(0.1, gt=0.0, le=1.0)
     """Step size at step 0, divided by the number of tilings (each active feature has value 1)."""
@@ -127,12 +130,6 @@ class LearnerSection(_Frozen):
     """Epsilon of the target policy (0 = greedy target, Greedy-GQ(lambda))."""
     initial_q: float = 0.0
     """Initial value of every theta entry, divided by the number of tilings (Q at start)."""
-
-    @model_validator(mode="after")
-    def _known_tiling(self) -> LearnerSection:
-        if self.tiling not in TILINGS:
-            raise ValueError(f"unknown tiling {self.tiling!r}; choose one of {sorted(TILINGS)}")
-        return self
 
     def step_size(self, step: int) -> float:
         """Step size (before the division by the number of tilings) at a training step."""

@@ -1,0 +1,104 @@
+"""`buzzwire train` / `buzzwire eval` end to end: a tiny training run, eval --json, bad input -> exit 2."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from buzzwire.cli import main
+
+SCENARIO = """\
+env:
+  amp_max: 20.0
+  eval_episodes: 100
+  percent_sine: 0.75
+  reward_finish: 2000.0
+  theta_step: 0.17453292519943295
+learner:
+  tiling: joint_pairs
+  epsilon_decay_steps: 500
+run:
+  steps: 100000
+  validation_interval: 1000
+  validation_episodes: 3
+  recorded_episodes: 1
+  max_episode_steps: 60
+"""
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("bw")
+    (folder / "tiny.yaml").write_text(SCENARIO)
+    out = folder / "run"
+    assert main(["train", str(folder / "tiny.yaml"), "--steps", "2500", "--seed", "7", "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+def test_train_writes_the_run_folder(run_dir):
+    assert {p.name for p in run_dir.iterdir()} == {"weights.npz", "scenario.json", "metrics.json", "curves.png", "validation.rrd"}
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert metrics["steps"] == 2500 and metrics["seed"] == 7
+    assert [row["step"] for row in metrics["validation"]] == [1000, 2000, 2500]  # every interval and the end
+    assert all(row["episodes"] == 3 for row in metrics["validation"])
+    # 2500 steps of at most 60-step episodes: at least 41 training episodes over the three windows
+    assert sum(row["episodes"] for row in metrics["training"]) >= 2500 // 60
+    assert metrics["steps_per_s"] > 0 and metrics["wall_time_s"] > 0
+    assert (run_dir / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (run_dir / "validation.rrd").stat().st_size > 1000
+    assert json.loads((run_dir / "scenario.json").read_text())["run"]["seed"] == 7
+
+
+def eval_json(capsys, *args):
+    assert main(["eval", *args, "--json"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 1
+    return json.loads(lines[0])
+
+
+def test_eval_json_on_the_validation_wires_matches_the_final_validation(run_dir, capsys):
+    summary = eval_json(capsys, str(run_dir))
+    for key in ("episodes", "finished", "finish_rate", "hits", "mean_return", "min_return", "max_return", "mean_length"):
+        assert key in summary
+    final = json.loads((run_dir / "metrics.json").read_text())["final_validation"]
+    assert {k: summary[k] for k in final if k != "step"} == {k: v for k, v in final.items() if k != "step"}
+    assert summary["finish_rate"] == summary["finished"] / summary["episodes"]
+    assert summary["min_return"] <= summary["mean_return"] <= summary["max_return"]
+
+
+def test_eval_four_left_corners_and_a_user_wire(run_dir, capsys, tmp_path):
+    assert eval_json(capsys, str(run_dir), "--wire", "four_left_corners")["episodes"] == 1
+    wire = np.column_stack((np.linspace(0.0, 100.0, 500), np.zeros(500)))
+    np.save(tmp_path / "straight.npy", wire)
+    summary = eval_json(capsys, str(run_dir), "--wire", str(tmp_path / "straight.npy"))
+    assert summary["episodes"] == 1 and summary["wire"].endswith("straight.npy")
+    assert main(["eval", str(run_dir)]) == 0
+    assert "finished" in capsys.readouterr().out
+
+
+def test_bad_wire_file_is_exit_2_with_one_message(run_dir, capsys, tmp_path):
+    np.save(tmp_path / "bad.npy", np.ones((4, 2)))
+    assert main(["eval", str(run_dir), "--wire", str(tmp_path / "bad.npy")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("buzzwire: error: ") and "must start at the origin" in err and err.count("\n") == 1
+    assert main(["eval", str(run_dir), "--wire", "spiral"]) == 2
+    assert "--wire must be" in capsys.readouterr().err
+
+
+def test_bad_scenario_and_missing_run_are_exit_2(tmp_path, capsys):
+    (tmp_path / "bad.yaml").write_text("run:\n  steps: 10\n  stepz: 3\n")
+    assert main(["train", str(tmp_path / "bad.yaml"), "--out", str(tmp_path / "r")]) == 2
+    assert "bad.yaml:3:3: run.stepz: unknown key" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+    assert main(["eval", str(tmp_path / "nowhere")]) == 2
+    assert "no weights.npz" in capsys.readouterr().err
+
+
+def test_console_entry_point_prints_no_traceback(tmp_path):
+    missing = tmp_path / "missing.yaml"
+    done = subprocess.run([sys.executable, "-m", "buzzwire.cli", "train", str(missing)], capture_output=True, text=True, check=False)
+    assert done.returncode == 2
+    assert "Traceback" not in done.stderr and f"{missing}: no such file" in done.stderr
