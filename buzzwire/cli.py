@@ -1,6 +1,6 @@
 """`buzzwire` command line: train a GQ(lambda) agent on the buzz-wire game and evaluate it.
 
-    buzzwire train SCENARIO.yaml [--steps N] [--seed S] [--out DIR] [--no-progress]
+    buzzwire train SCENARIO.yaml [--steps N] [--seed S] [--out DIR] [--set SECTION.KEY=VALUE ...] [--no-progress]
     buzzwire eval RUN_DIR [--wire validation|four_left_corners|FILE.npy] [--json]
 
 Bad input (a scenario error, a missing run folder, a bad wire file) prints one line (or one
@@ -34,6 +34,10 @@ def _parser() -> argparse.ArgumentParser:
     train.add_argument("--seed", type=int, help="seed (overrides run.seed)")
     train.add_argument("--out", type=Path, help="run folder (default runs/buzzwire/<scenario name>-seed<S>)")
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
+    train.add_argument(
+        "--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+        help="override one scenario value, e.g. --set learner.tiling=concat (repeatable; VALUE is YAML)",
+    )
     evaluate = sub.add_parser("eval", help="greedy evaluation of a trained run")
     evaluate.add_argument("run_dir", type=Path, help="run folder written by 'buzzwire train'")
     evaluate.add_argument("--wire", default="validation", help="'validation', 'four_left_corners' or an (n, 2) .npy file")
@@ -41,11 +45,32 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def with_overrides(scenario: Any, assignments: list[str]) -> Any:
+    """The scenario with ``section.key=value`` assignments applied (values parsed as YAML), revalidated."""
+    import yaml
+    from pydantic import ValidationError
+
+    data = scenario.model_dump()
+    for assignment in assignments:
+        name, sep, text = assignment.partition("=")
+        section, dot, key = name.partition(".")
+        if not sep or not dot or section not in data or key not in data[section]:
+            raise UsageError(f"--set {assignment!r}: expected SECTION.KEY=VALUE with an existing key, e.g. learner.alpha=0.05")
+        data[section][key] = yaml.safe_load(text)
+    try:
+        return type(scenario).model_validate(data)
+    except ValidationError as error:
+        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
+        raise UsageError(f"--set: {problems}") from None
+
+
 def _train(args: argparse.Namespace) -> int:
     from buzzwire.scenario import load_scenario
     from buzzwire.train import train
 
     scenario = load_scenario(args.scenario)
+    if args.set:
+        scenario = with_overrides(scenario, args.set)
     run_overrides: dict[str, Any] = {}
     if args.steps is not None:
         if args.steps < 1:

@@ -102,3 +102,17 @@ def test_console_entry_point_prints_no_traceback(tmp_path):
     done = subprocess.run([sys.executable, "-m", "buzzwire.cli", "train", str(missing)], capture_output=True, text=True, check=False)
     assert done.returncode == 2
     assert "Traceback" not in done.stderr and f"{missing}: no such file" in done.stderr
+
+
+def test_set_overrides_are_validated(tmp_path):
+    from buzzwire.cli import UsageError, with_overrides
+    from buzzwire.scenario import Scenario
+
+    scenario = with_overrides(Scenario(), ["learner.tiling=concat", "run.steps=1_000", "env.amp_max=5"])
+    assert (scenario.learner.tiling, scenario.run.steps, scenario.env.amp_max) == ("concat", 1000, 5.0)
+    with pytest.raises(UsageError, match="existing key"):
+        with_overrides(Scenario(), ["learner.alpah=0.1"])
+    with pytest.raises(UsageError, match="learner.gamma: Input should be less than or equal to 1"):
+        with_overrides(Scenario(), ["learner.gamma=2"])
+    with pytest.raises(UsageError, match="percent_sine must be in"):
+        with_overrides(Scenario(), ["env.percent_sine=3"])
