@@ -4,11 +4,14 @@ Features of (s, a) are ``row * N_ACTIONS + a`` (value 1) for the active rows of 
 :class:`buzzwire.tiling.FeatureTiler`, so theta reshaped to ``(n_rows, N_ACTIONS)`` holds Q
 per row: ``Q(s, .) = sum of theta2d[rows]``. Learning is :class:`formation.learners.GQLambda`
 (sparse traces); ``rho`` and ``phi_bar`` come from the target policy (greedy, ties split, or
-epsilon-greedy with ``target_epsilon``). Randomness only from the Generator passed to ``act``.
+epsilon-greedy with ``target_epsilon``). ``excluded_actions`` (e.g. the no-op 13) are never
+taken: behaviour and target policies live on the other actions. Randomness only from the
+Generator passed to ``act``.
 """
 
 from __future__ import annotations
 
+import math
 from os import PathLike
 
 import numpy as np
@@ -37,7 +40,13 @@ class TiledGQAgent:
         target_epsilon: float = 0.0,
         initial_q: float = 0.0,
         tiling_name: str = "",
+        excluded_actions: tuple[int, ...] = (),
     ) -> None:
+        if any(not 0 <= a < N_ACTIONS for a in excluded_actions) or len(set(excluded_actions)) >= N_ACTIONS:
+            raise ValueError(f"excluded_actions must be distinct actions in [0, {N_ACTIONS}) and leave at least one")
+        self.excluded_actions = tuple(sorted(set(excluded_actions)))
+        self.actions = [a for a in range(N_ACTIONS) if a not in self.excluded_actions]
+        """The actions the agent may take (behaviour and target); the env's other actions never."""
         self.tiler = tiler
         self.tiling_name = tiling_name
         self.n_tilings = len(tiler.tilings)
@@ -55,12 +64,16 @@ class TiledGQAgent:
         return self.tiler.rows_of_observation(observation)
 
     def q_values(self, rows: list[int]) -> list[float]:
-        """Q(s, a) for all actions of the state with these active rows."""
+        """Q(s, a) for all actions of the state with these active rows (-inf for excluded actions)."""
         theta = self.learner.theta  # read each call: assigning learner.theta replaces the array
         if len(rows) == 1:
             start = rows[0] * N_ACTIONS
-            return theta[start : start + N_ACTIONS].tolist()
-        return theta.reshape(-1, N_ACTIONS)[rows].sum(axis=0).tolist()
+            q = theta[start : start + N_ACTIONS].tolist()
+        else:
+            q = theta.reshape(-1, N_ACTIONS)[rows].sum(axis=0).tolist()
+        for a in self.excluded_actions:
+            q[a] = -math.inf  # never greedy, never in phi_bar
+        return q
 
     def greedy_action(self, rows: list[int]) -> int:
         """Greedy action, ties to the lowest index (deterministic evaluation)."""
@@ -70,19 +83,21 @@ class TiledGQAgent:
     def target_probability(self, ties: list[int], action: int) -> float:
         """pi(action | s) of the target policy given the greedy ties."""
         greedy = 1.0 / len(ties) if action in ties else 0.0
-        return self.target_epsilon / N_ACTIONS + (1.0 - self.target_epsilon) * greedy
+        if action in self.excluded_actions:
+            return 0.0
+        return self.target_epsilon / len(self.actions) + (1.0 - self.target_epsilon) * greedy
 
     def act(self, q: list[float], epsilon: float, rng: np.random.Generator) -> tuple[int, float]:
         """Sample the epsilon-greedy behaviour action for values ``q``; return (action, rho)."""
         _, ties = max_ties(q)
         if rng.random() < epsilon:
-            action = min(int(rng.random() * N_ACTIONS), N_ACTIONS - 1)
+            action = self.actions[min(int(rng.random() * len(self.actions)), len(self.actions) - 1)]
         elif len(ties) == 1:
             action = ties[0]
         else:
             action = ties[min(int(rng.random() * len(ties)), len(ties) - 1)]
         greedy = 1.0 / len(ties) if action in ties else 0.0
-        behaviour = epsilon / N_ACTIONS + (1.0 - epsilon) * greedy
+        behaviour = epsilon / len(self.actions) + (1.0 - epsilon) * greedy
         return action, self.target_probability(ties, action) / behaviour
 
     def expected_next(self, rows: list[int], q: list[float]) -> tuple[list[int], list[float]]:
@@ -92,7 +107,7 @@ class TiledGQAgent:
             actions = ties
             probs = [1.0 / len(ties)] * len(ties)
         else:
-            actions = list(range(N_ACTIONS))
+            actions = self.actions
             probs = [self.target_probability(ties, a) for a in actions]
         indices = [r * N_ACTIONS + a for r in rows for a in actions]
         return indices, probs * len(rows)
@@ -137,6 +152,7 @@ class TiledGQAgent:
                 sizes=np.array(self.tiler.sizes, dtype=np.int64),
                 tilings=tilings,
                 n_actions=np.array(N_ACTIONS),
+                excluded_actions=np.array(self.excluded_actions, dtype=np.int64),
                 alpha=np.array(self.learner.alpha * self.n_tilings),
                 eta=np.array(self.learner.eta),
                 gamma=np.array(self.gamma),
@@ -176,6 +192,7 @@ class TiledGQAgent:
                 lam=float(data["lam"]),
                 target_epsilon=float(data["target_epsilon"]),
                 tiling_name=name,
+                excluded_actions=tuple(int(a) for a in data["excluded_actions"]),
             )
             if data["theta"].shape != agent.learner.theta.shape or data["w"].shape != agent.learner.w.shape:
                 raise ValueError(f"{path}: weights of shape {data['theta'].shape}, expected {agent.learner.theta.shape}")

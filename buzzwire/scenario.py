@@ -128,6 +128,8 @@ class LearnerSection(_Frozen):
     """Steps of the linear epsilon decay."""
     target_epsilon: float = Field(0.0, ge=0.0, le=1.0)
     """Epsilon of the target policy (0 = greedy target, Greedy-GQ(lambda))."""
+    exclude_noop: bool = True
+    """Never take action 13, the no-op (0, 0, 0): see docs/buzzwire-training.md."""
     initial_q: float = 0.0
     """Initial value of every theta entry, divided by the number of tilings (Q at start)."""
 

@@ -34,6 +34,8 @@ from buzzwire.evaluate import EpisodeResult, evaluate, summarise
 from buzzwire.scenario import Scenario
 from buzzwire.tiling import FeatureTiler
 
+NOOP_ACTION = 13
+"""Table C.4 row 13 = 9 * 1 + 3 * 1 + 1: (0, 0, 0), the move that does nothing."""
 METRICS_VERSION = 1
 """Version of the metrics.json layout."""
 
@@ -65,6 +67,7 @@ def make_agent(scenario: Scenario, sizes: tuple[int, ...]) -> TiledGQAgent:
         target_epsilon=learner.target_epsilon,
         initial_q=learner.initial_q,
         tiling_name=learner.tiling,
+        excluded_actions=(NOOP_ACTION,) if learner.exclude_noop else (),
     )
 
 

@@ -121,3 +121,31 @@ def test_weights_file_round_trip_and_errors(tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="not a weights file"):
         TiledGQAgent.load(tmp_path / "junk.npz")
+
+
+def test_excluded_noop_is_never_taken_nor_expected():
+    agent = make(excluded_actions=(13,), target_epsilon=0.2)
+    assert len(agent.actions) == 26 and 13 not in agent.actions
+    q = [0.0] * N_ACTIONS
+    q[13] = 50.0  # even a large stored value does not make it greedy
+    agent.learner.theta.reshape(-1, 27)[agent.tiler.rows((4, 4, 0, 5))[0], 13] = 50.0
+    rows = agent.tiler.rows((4, 4, 0, 5))
+    values = agent.q_values(rows)
+    assert values[13] == float("-inf") and agent.greedy_action(rows) != 13
+    # exploring: uniform over the 26 allowed actions; 12.5 / 26 -> index 12 -> action 12, 13.5/26 -> action 14
+    assert agent.act(values, 1.0, ScriptedRandom(0.0, 12.5 / 26))[0] == 12
+    assert agent.act(values, 1.0, ScriptedRandom(0.0, 13.5 / 26))[0] == 14
+    # all 26 allowed actions tie at 0: the target pi = 0.2 / 26 + 0.8 / 26, behaviour likewise: rho = 1
+    _, rho = agent.act(values, 0.5, ScriptedRandom(0.9, 0.0))
+    assert rho == pytest.approx(1.0)
+    indices, probs = agent.expected_next(rows, values)
+    assert rows[0] * 27 + 13 not in indices and sum(probs) == pytest.approx(len(rows))
+    with pytest.raises(ValueError, match="excluded_actions"):
+        make(excluded_actions=(27,))
+
+
+def test_excluded_actions_survive_the_weights_file(tmp_path):
+    agent = make(excluded_actions=(13,))
+    agent.save(tmp_path / "w.npz")
+    loaded, _ = TiledGQAgent.load(tmp_path / "w.npz")
+    assert loaded.excluded_actions == (13,) and loaded.actions == agent.actions
