@@ -159,6 +159,10 @@ class RunSection(_Frozen):
     """Greedy validation every this many training steps (and at the end)."""
     validation_episodes: int | None = Field(None, ge=1)
     """Validation wires per validation (default: env.eval_episodes, else 100)."""
+    keep_best: bool = True
+    """Keep the weights of the validation point that did best on the selection wires (not the validation set)."""
+    selection_episodes: int = Field(100, ge=1)
+    """Number of selection wires (drawn like the validation set, from another seed)."""
     recorded_episodes: int = Field(3, ge=0)
     """Validation episodes logged to validation.rrd at the final validation."""
     max_episode_steps: int = Field(400, ge=1)

@@ -7,7 +7,7 @@ wires, and writes the run folder:
 
 | file | content |
 |---|---|
-| `weights.npz` | the agent (:meth:`TiledGQAgent.save`, versioned, no pickle), with the scenario JSON |
+| `weights.npz` | the agent (:meth:`TiledGQAgent.save`, versioned, no pickle), with the scenario JSON; with ``keep_best`` the weights of the validation point that did best on the *selection* wires (another seeded set), else the last |
 | `scenario.json` | the resolved scenario |
 | `metrics.json` | training windows and validations (see :func:`window_summary`), wall time, steps/s |
 | `curves.png` | episode length and mean/max/min return, training and validation (report.py) |
@@ -33,6 +33,7 @@ from buzzwire.env import BuzzWireEnv
 from buzzwire.evaluate import EpisodeResult, evaluate, summarise
 from buzzwire.scenario import Scenario
 from buzzwire.tiling import FeatureTiler
+from buzzwire.wires import VALIDATION_SEED, WIRE_SETS, validation_wires
 
 NOOP_ACTION = 13
 """Table C.4 row 13 = 9 * 1 + 3 * 1 + 1: (0, 0, 0), the move that does nothing."""
@@ -53,6 +54,30 @@ def validation_set(scenario: Scenario) -> list[np.ndarray]:
         env.reset()
         wires.append(np.array(env.wire))
     return wires
+
+
+SELECTION_SEED = VALIDATION_SEED + 1
+"""Seed of the selection wires used by keep_best (the validation set uses VALIDATION_SEED)."""
+
+
+def selection_set(scenario: Scenario) -> list[np.ndarray]:
+    """Wires for choosing the kept weights: drawn like the validation set, from SELECTION_SEED."""
+    env = scenario.env
+    return validation_wires(
+        scenario.run.selection_episodes,
+        SELECTION_SEED,
+        wire_set=env.wire_set if env.wire_set in WIRE_SETS else "switched",
+        goal=env.goal,
+        n_points=env.n_ele_wire,
+        amp_max=env.amp_max,
+        n_waves_max=env.n_waves_max,
+        percent_sine=env.percent_sine,
+    )
+
+
+def selection_score(summary: dict[str, Any]) -> tuple[int, int, float]:
+    """Order of merit of a greedy summary: most finished, then fewest episodes with hits, then mean return."""
+    return (summary["finished"], -summary["episodes_with_hits"], summary["mean_return"])
 
 
 def make_agent(scenario: Scenario, sizes: tuple[int, ...]) -> TiledGQAgent:
@@ -81,6 +106,8 @@ class TrainingLog:
     """One summary per validation interval (training episodes of that interval)."""
     validation: list[dict[str, Any]] = field(default_factory=list)
     """One greedy validation summary per interval."""
+    selection: list[dict[str, Any]] = field(default_factory=list)
+    """One greedy summary on the selection wires per interval (keep_best only)."""
 
 
 def window_summary(results: list[EpisodeResult], step: int, epsilon: float) -> dict[str, Any]:
@@ -153,25 +180,38 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
     env = make_env(scenario)
     eval_env = make_env(scenario)
     wires = validation_set(scenario)
+    selection = selection_set(scenario) if scenario.run.keep_best else []
     agent = make_agent(scenario, env.config.feature_sizes)
     rng = np.random.default_rng(scenario.run.seed)
     log = TrainingLog()
     bar = tqdm(total=scenario.run.steps, unit="step", disable=not progress, dynamic_ncols=True)
     started = time.perf_counter()
     eval_seconds = 0.0
+    max_steps = scenario.run.max_episode_steps
+    best: dict[str, Any] = {}
 
     def on_interval(step: int, epsilon: float) -> None:
         nonlocal eval_seconds
         t0 = time.perf_counter()
         log.training.append(window_summary(log.window, step, epsilon))
         log.window.clear()
-        summary = summarise(evaluate(eval_env, agent, wires, max_steps=scenario.run.max_episode_steps))
-        log.validation.append({"step": step, **summary})
+        summary = {"step": step, **summarise(evaluate(eval_env, agent, wires, max_steps=max_steps))}
+        log.validation.append(summary)
+        if selection:
+            chosen = {"step": step, **summarise(evaluate(eval_env, agent, selection, max_steps=max_steps))}
+            log.selection.append(chosen)
+            if not best or selection_score(chosen) > selection_score(best["selection"]):
+                best.update(selection=chosen, validation=summary, theta=agent.learner.theta.copy(), w=agent.learner.w.copy())
         eval_seconds += time.perf_counter() - t0
         bar.set_postfix(val_finish=f"{summary['finish_rate']:.2f}", val_hits=summary["hits"])
 
     train_steps(env, agent, scenario, rng, on_interval=on_interval, log=log, on_progress=bar.update)
     bar.close()
+    final = log.validation[-1]
+    if best:
+        agent.learner.theta[:] = best["theta"]
+        agent.learner.w[:] = best["w"]
+        final = best["validation"]
     wall = time.perf_counter() - started
     train_seconds = wall - eval_seconds
     scenario_json = scenario.model_dump_json()
@@ -187,7 +227,9 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
         "steps_per_s": scenario.run.steps / train_seconds if train_seconds > 0 else None,
         "training": log.training,
         "validation": log.validation,
-        "final_validation": log.validation[-1],
+        "selection": log.selection,
+        "kept_step": final["step"],
+        "final_validation": final,
     }
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     report.draw_curves(metrics, out / "curves.png")

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from buzzwire.cli import main
+from buzzwire.train import selection_score
 
 SCENARIO = """\
 env:
@@ -24,6 +25,7 @@ run:
   steps: 100000
   validation_interval: 1000
   validation_episodes: 3
+  selection_episodes: 2
   recorded_episodes: 1
   max_episode_steps: 60
 """
@@ -50,6 +52,11 @@ def test_train_writes_the_run_folder(run_dir):
     assert (run_dir / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (run_dir / "validation.rrd").stat().st_size > 1000
     assert json.loads((run_dir / "scenario.json").read_text())["run"]["seed"] == 7
+    # keep_best: the kept weights are those of the best selection score; their validation is final
+    best = max(metrics["selection"], key=selection_score)
+    assert metrics["kept_step"] == min(r["step"] for r in metrics["selection"] if selection_score(r) == selection_score(best))
+    kept = next(r for r in metrics["validation"] if r["step"] == metrics["kept_step"])
+    assert metrics["final_validation"] == kept
 
 
 def eval_json(capsys, *args):
