@@ -10,20 +10,23 @@ env:
   theta_step: 0.17453292519943295   # pi / 18 (10 degrees)
   # obs_ele_h/w 256 and obs_pixel_size 1/8 of App. D only matter for the image variants (v0, v2)
 learner:
-  tiling: joint               # d_BD x d_AC x phi, each with a "no crossing" value
-  alpha: 0.1
-  alpha_end: 0.01
-  alpha_decay_steps: 400000
+  tiling: joint_pairs         # d_BD x d_AC x phi plus its three pairs, each block with a "no crossing" value
+  alpha: 0.05                 # shared over the 4 tilings
+  alpha_end: 0.005
+  alpha_decay_steps: 450000
   eta: 0.0
-  lam: 0.9
+  lam: 0.5
   gamma: 0.99
   epsilon_start: 1.0
   epsilon_end: 0.05
   epsilon_decay_steps: 20000
   target_epsilon: 0.0         # greedy target: Greedy-GQ(lambda)
+  exclude_noop: true          # action 13 (0, 0, 0) is never taken
 run:
   steps: 500000
   seed: 0
-  validation_interval: 50000
+  validation_interval: 25000
   validation_episodes: 100
+  keep_best: true             # keep the weights that did best on 100 separate selection wires
+  selection_episodes: 100
   recorded_episodes: 3
