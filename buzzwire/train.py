@@ -186,6 +186,7 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
     log = TrainingLog()
     bar = tqdm(total=scenario.run.steps, unit="step", disable=not progress, dynamic_ncols=True)
     started = time.perf_counter()
+    cpu_started = time.process_time()
     eval_seconds = 0.0
     max_steps = scenario.run.max_episode_steps
     best: dict[str, Any] = {}
@@ -213,6 +214,7 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
         agent.learner.w[:] = best["w"]
         final = best["validation"]
     wall = time.perf_counter() - started
+    cpu = time.process_time() - cpu_started
     train_seconds = wall - eval_seconds
     scenario_json = scenario.model_dump_json()
     agent.save(out / "weights.npz", scenario=scenario_json)
@@ -222,6 +224,7 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
         "steps": scenario.run.steps,
         "seed": scenario.run.seed,
         "wall_time_s": wall,
+        "cpu_time_s": cpu,
         "training_time_s": train_seconds,
         "validation_time_s": eval_seconds,
         "steps_per_s": scenario.run.steps / train_seconds if train_seconds > 0 else None,
