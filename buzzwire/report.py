@@ -2,7 +2,8 @@
 
 `draw_curves(metrics, path)` draws two panels against training env steps: the mean episode
 length and the mean return with its min-max band, each for the training episodes of every
-validation interval and for the greedy validation. Agg canvas only (no display needed).
+validation interval and for the greedy validation; a dashed line marks the kept weights' step.
+Agg canvas only (no display needed).
 """
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ def draw_curves(metrics: dict[str, Any], path: str | Path) -> None:
     length_axes.set(xlabel="training env steps", ylabel="mean episode length (steps)", title="Episode length")
     return_axes.set(xlabel="training env steps", ylabel="return", title="Return (mean, min-max)")
     for axes in (length_axes, return_axes):
+        if metrics.get("kept_step") is not None:
+            axes.axvline(metrics["kept_step"], color="grey", linestyle="--", linewidth=1, label="kept weights")
         axes.grid(alpha=0.3)
         axes.legend(fontsize=8)
     figure.savefig(str(path), dpi=100)
