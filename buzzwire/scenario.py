@@ -106,7 +106,7 @@ class EnvSection(_Frozen):
 class LearnerSection(_Frozen):
     """Epsilon-greedy Greedy-GQ(lambda) over a tiling of the one-hot features."""
 
-    tiling: TilingName = "joint_pairs"
+    tiling: TilingName = "concat"
     """Feature tiling: a name in buzzwire.tiling.TILINGS."""
     alpha: float = Field(0.1, gt=0.0, le=1.0)
     """Step size at step 0, divided by the number of tilings (each active feature has value 1)."""

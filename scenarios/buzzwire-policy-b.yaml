@@ -10,8 +10,8 @@ env:
   theta_step: 0.17453292519943295   # pi / 18 (10 degrees)
   # obs_ele_h/w 256 and obs_pixel_size 1/8 of App. D only matter for the image variants (v0, v2)
 learner:
-  tiling: joint_pairs         # d_BD x d_AC x phi plus its three pairs, each block with a "no crossing" value
-  alpha: 0.05                 # shared over the 4 tilings
+  tiling: concat              # the one-hot blocks as linear features, each block with a "no crossing" value
+  alpha: 0.05                 # shared over the 4 tilings (one per block)
   alpha_end: 0.005
   alpha_decay_steps: 450000
   eta: 0.0
