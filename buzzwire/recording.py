@@ -60,7 +60,7 @@ def record_validation(
 ) -> None:
     """Replay greedy episodes on ``wires`` and write them to the rerun file ``path``."""
     rr = importlib.import_module("rerun")
-    rec = rr.RecordingStream("buzzwire", recording_id=f"buzzwire-validation-{Path(path).stem}")
+    rec = rr.RecordingStream("buzzwire", recording_id=f"buzzwire-{Path(path).resolve().parent.name}-{Path(path).stem}")
     rec.set_sinks(rr.FileSink(str(path)))
     rec.log("world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
     sizes = env.config.feature_sizes
