@@ -83,15 +83,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _print_summary(summary: dict, out: Path) -> None:
     """The results table: learner-state shares over the trailing window, ground truth beside them."""
     print(f"{summary['steps']} steps in {summary['wall_time_s']:.1f} s ({summary['steps_per_second']:.0f} steps/s) -> {out}")
+    first = next(iter(summary["followers"].values()))
+    true_section = "window" if "window" in first["ground_truth"] else "all"
+    print(f"learner state over the last {summary.get('window_steps', '?')} steps (and the whole run), "
+          f"ground-truth state over the {'same window' if true_section == 'window' else 'whole run'}")
     print(f"{'follower':<12}{'optimal cell':>13}{'3x3':>8}{'3x3 (all)':>11}{'true opt.':>11}{'true 3x3':>10}"
-          f"{'in band':>9}{'stabilised at':>15}{'losses':>8}{'contacts':>9}{'smooth':>8}")
+          f"{'in band':>9}{'95% reached':>13}{'stabilised at':>15}{'losses':>8}{'contacts':>9}{'smooth':>8}")
     for agent, f in summary["followers"].items():
         stable = f["stabilisation_step"]
-        truth = f["ground_truth"].get("window", f["ground_truth"]["all"])
+        truth = f["ground_truth"][true_section]
         ratio = f.get("smoothness_ratio_to_leader")
         print(f"{agent:<12}{f['window']['share_optimal_cell']:>13.1%}{f['window']['share_3x3']:>8.1%}"
               f"{f['all']['share_3x3']:>11.1%}{truth['share_optimal_cell']:>11.1%}{truth['share_3x3']:>10.1%}"
-              f"{f['window']['time_in_band']:>9.1%}{stable if stable is not None else 'never':>15}{f['losses']:>8}"
+              f"{f['window']['time_in_band']:>9.1%}{_never(f.get('reach_step')):>13}{_never(stable):>15}{f['losses']:>8}"
               f"{f['collisions']:>9}{ratio if ratio is None else format(ratio, '.2f'):>8}")
 
 
@@ -100,6 +104,10 @@ def _cmd_world(args: argparse.Namespace) -> int:
 
     print_world_demo(run_world_demo(n_followers=args.followers, steps=args.steps, seed=args.seed))
     return 0
+
+
+def _never(step: int | None) -> str:
+    return "never" if step is None else str(step)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -119,8 +127,22 @@ def _cmd_report(args: argparse.Namespace) -> int:
         print(path)
     import json
 
-    _print_summary(json.loads((run_dir / "metrics.json").read_text()), run_dir)
+    summary = json.loads((run_dir / "metrics.json").read_text())
+    _add_reach_steps(summary, run_dir)
+    _print_summary(summary, run_dir)
     return 0
+
+
+def _add_reach_steps(summary: dict, run_dir: Path) -> None:
+    """Runs written before `reach_step` existed: compute it from curves.npz."""
+    import numpy as np
+
+    from formation.metrics import first_reach_step
+
+    with np.load(run_dir / "curves.npz", allow_pickle=False) as curves:
+        for agent, follower in summary["followers"].items():
+            if "reach_step" not in follower and f"{agent}/share_3x3" in curves.files:
+                follower["reach_step"] = first_reach_step(curves["steps"], curves[f"{agent}/share_3x3"])
 
 
 def _positive_int(text: str) -> int:

@@ -7,7 +7,8 @@ sample. Windowed values are exact over whole chunks (the window is rounded to ch
 `metrics.json` keys (pinned ones marked *):
   steps*, steps_per_second*, wall_time_s, window_steps, stabilisation_window_steps,
   followers.<id>.window.share_optimal_cell*, .window.share_3x3*, .all.share_3x3*,
-  followers.<id>.stabilisation_step* (null if never), and per follower for `window` and `all`:
+  followers.<id>.stabilisation_step* (null if never), followers.<id>.reach_step (first sample at
+  which the trailing-`window` 3x3 share reaches 95 %; null if never), and per follower for `window` and `all`:
   visits (n_d x n_a counts), share_optimal_cell, share_3x3, most_visited_cell [i_d, i_a],
   most_visited_share, time_in_band, mean_reward, mean_abs_distance_error_m,
   mean_abs_angular_error_rad; per follower overall: losses, collisions, smoothness,
@@ -59,6 +60,12 @@ def stabilisation_step(sample_steps: np.ndarray, shares: np.ndarray, threshold: 
     if below[-1] == len(shares) - 1:
         return None
     return int(sample_steps[below[-1] + 1])
+
+
+def first_reach_step(sample_steps: np.ndarray, shares: np.ndarray, threshold: float = STABLE_SHARE) -> int | None:
+    """First sample step at which the windowed share reaches threshold (None if never)."""
+    above = np.flatnonzero(np.asarray(shares) >= threshold)
+    return int(sample_steps[above[0]]) if len(above) else None
 
 
 @dataclass
@@ -265,6 +272,7 @@ class MetricsTracker:
                 "window": self._section(self.window, i),
                 "all": self._section(self.all, i),
                 "stabilisation_step": stabilisation_step(steps_arr, np.asarray(self.samples[f"{agent}/stable_share_3x3"])),
+                "reach_step": first_reach_step(steps_arr, np.asarray(self.samples[f"{agent}/share_3x3"])),
                 "losses": int(self.losses[i]),
                 "collisions": int(self.collisions[i]),
                 "smoothness": float(smooth[i + 1]),

@@ -75,3 +75,11 @@ def test_tracker_state_round_trip_continues_identically():
     second.set_state(scalars, arrays)
     feed(second, rows[150:])
     assert second.summary(wall_time_s=1.0) == straight.summary(wall_time_s=1.0)
+
+
+def test_first_reach_step():
+    from formation.metrics import first_reach_step
+
+    steps = np.array([10, 20, 30, 40])
+    assert first_reach_step(steps, np.array([0.5, 0.96, 0.2, 0.99])) == 20
+    assert first_reach_step(steps, np.array([0.5, 0.6, 0.2, 0.9])) is None
