@@ -161,6 +161,8 @@ def test_an_interrupted_trial_continues_from_its_checkpoint(tmp_path):
     assert metrics_of(tmp_path / "cut") == metrics_of(tmp_path / "straight")
     assert run_trial(TrialTask("cut", scenario, str(tmp_path / "cut"), record=False)).source == "reused"
 
-    (tmp_path / "damaged" / "checkpoint" / "arrays.npz").write_bytes(b"not an npz")  # start over instead
+    checkpoint = tmp_path / "damaged" / "checkpoint"
+    arrays = json.loads((checkpoint / "state.json").read_text())["arrays"]  # the arrays file the state names
+    (checkpoint / arrays).write_bytes(b"not an npz")  # a damaged checkpoint: start over instead
     assert run_trial(TrialTask("damaged", scenario, str(tmp_path / "damaged"), record=False)).source == "ran"
     assert metrics_of(tmp_path / "damaged") == metrics_of(tmp_path / "straight")
