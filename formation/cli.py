@@ -145,7 +145,7 @@ def _add_reach_steps(summary: dict, run_dir: Path) -> None:
                 follower["reach_step"] = first_reach_step(curves["steps"], curves[f"{agent}/share_3x3"])
 
 
-def _positive_int(text: str) -> int:
+def positive_int(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
@@ -170,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="train a scenario; writes a run folder (metrics, weights, figures, recording)")
     run.add_argument("scenario", nargs="?", help="scenario YAML file")
-    run.add_argument("--steps", type=_positive_int, help="override run.steps (with --resume: the new total)")
+    run.add_argument("--steps", type=positive_int, help="override run.steps (with --resume: the new total)")
     run.add_argument("--seed", type=int, help="override run.seed")
     run.add_argument("--out", help="run folder (default runs/<name>-seed<seed>)")
     run.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its checkpoint")
@@ -181,8 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=_cmd_run)
 
     world = sub.add_parser("world", help="the world with a hand-written proportional follow controller (no learning; a baseline)")
-    world.add_argument("--followers", type=_positive_int, default=4)
-    world.add_argument("--steps", type=_positive_int, default=2000)
+    world.add_argument("--followers", type=positive_int, default=4)
+    world.add_argument("--steps", type=positive_int, default=2000)
     world.add_argument("--seed", type=int, default=0)
     world.set_defaults(func=_cmd_world)
 

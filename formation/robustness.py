@@ -267,27 +267,19 @@ def table_csv(rows: list[dict[str, Any]]) -> str:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register `formation robustness` on the CLI's sub-parsers."""
+    from formation.cli import positive_int  # shared argument type (lazy: cli imports this module)
+
     parser = subparsers.add_parser("robustness", help="evaluate a run's trained policy under faults (table + plot)",
                                    description=__doc__.split("\n\n")[0])
     parser.add_argument("run_dir", metavar="RUN_DIR", help="a finished run folder (formation run)")
     parser.add_argument("--faults", help=f"comma-separated faults (default all: {','.join(FAULTS)})")
     parser.add_argument("--levels", nargs="+", metavar="NAME=V1,V2", help="levels of a fault, e.g. latency=0,1,2,3 (SI units)")
-    parser.add_argument("--steps", type=_positive_int, default=4000, help="evaluation steps per level (default 4000 = 200 s)")
+    parser.add_argument("--steps", type=positive_int, default=4000, help="evaluation steps per level (default 4000 = 200 s)")
     parser.add_argument("--seed", type=int, default=None, help="evaluation seed (default: the run's seed + 1)")
     parser.add_argument("--learn", action="store_true", help="also keep learning under each fault and report recovery")
-    parser.add_argument("--learn-steps", type=_positive_int, default=20000, help="learning steps per level with --learn (default 20000)")
+    parser.add_argument("--learn-steps", type=positive_int, default=20000, help="learning steps per level with --learn (default 20000)")
     parser.set_defaults(func=run_command)
     return parser
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def run_command(args: argparse.Namespace) -> int:

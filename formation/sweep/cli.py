@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 # formation.cli imports this module only inside build_parser, so this import is not circular
-from formation.cli import UserError, _positive_int
+from formation.cli import UserError, positive_int
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -24,8 +24,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     parser.add_argument("--backend", choices=("local", "ray"), default="local",
                         help="local: spawn process pool (default); ray: one Ray task per trial")
     parser.add_argument("--address", help="Ray cluster to join (ray backend; default: start a local one)")
-    parser.add_argument("--workers", type=_positive_int, help="parallel trials (default: CPU count)")
-    parser.add_argument("--steps", type=_positive_int, help="override run.steps of every trial")
+    parser.add_argument("--workers", type=positive_int, help="parallel trials (default: CPU count)")
+    parser.add_argument("--steps", type=positive_int, help="override run.steps of every trial")
     parser.add_argument("--out", help="output folder (default runs/sweeps/<sweep file name>)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=cmd_sweep)
