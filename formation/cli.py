@@ -30,6 +30,13 @@ class UserError(Exception):
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     out = Path(args.out)
+    if (out / "scenario.yaml").is_file():  # a previous demo run: the demo starts afresh
+        import shutil
+
+        print(f"replacing the previous demo run in {out}")
+        shutil.rmtree(out)
+    elif out.exists() and any(out.iterdir()):
+        raise UserError(f"{out} exists and is not a run folder; choose another --out")
     code = _cmd_run(argparse.Namespace(scenario=args.scenario, steps=args.steps, seed=None, out=str(out),
                                        resume=None, spawn=False, connect=None, no_progress=False))
     if code == 0:

@@ -28,3 +28,17 @@ def test_run_rejects_missing_scenario_with_exit_2(capsys, tmp_path):
     assert main(["run", str(tmp_path / "nope.yaml"), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "nope.yaml: no such file" in err and not (tmp_path / "o").exists()
+
+
+def test_demo_replaces_its_previous_run_but_not_foreign_folders(tmp_path, capsys):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("followers: {count: 1}\nrun: {steps: 200, log_interval: 100, checkpoint_interval: 0, record_interval: 0}\n")
+    out = tmp_path / "demo"
+    for _ in range(2):
+        assert main(["demo", "--scenario", str(scenario), "--out", str(out)]) == 0
+    assert "replacing the previous demo run" in capsys.readouterr().out
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "thesis.tex").write_text("keep me")
+    assert main(["demo", "--scenario", str(scenario), "--out", str(foreign)]) == 2
+    assert (foreign / "thesis.tex").read_text() == "keep me"
