@@ -4,19 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from badinput_helpers import assert_bad_input, cli, copy_run, finished_run, snapshot
+from badinput_helpers import assert_bad_input, cli, snapshot
 
 from formation.learners import GQAgent
-
-
-@pytest.fixture(scope="module")
-def source_run(tmp_path_factory):
-    return finished_run(tmp_path_factory.mktemp("source") / "run")
-
-
-@pytest.fixture
-def run_dir(source_run, tmp_path):
-    return copy_run(source_run, tmp_path / "run")
 
 
 def _weights(run_dir):

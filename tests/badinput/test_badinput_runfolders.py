@@ -6,17 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from badinput_helpers import assert_bad_input, cli, copy_run, finished_run, snapshot
-
-
-@pytest.fixture(scope="module")
-def source_run(tmp_path_factory):
-    return finished_run(tmp_path_factory.mktemp("source") / "run")
-
-
-@pytest.fixture
-def run_dir(source_run, tmp_path):
-    return copy_run(source_run, tmp_path / "run")
+from badinput_helpers import assert_bad_input, cli, snapshot
 
 
 def _arrays_file(run_dir):

@@ -121,7 +121,6 @@ def test_four_left_corners_has_four_90_degree_left_turns():
 def test_four_left_corners_goal_lies_after_the_last_corner():
     wire = four_left_corners()
     i_goal = goal_index(wire, 100.0)
-    last_corner = FOUR_LEFT_CORNERS_VERTICES[-2]
     assert np.linalg.norm(wire[i_goal]) >= 100.0
     arc_last_corner = np.sum(np.linalg.norm(np.diff(FOUR_LEFT_CORNERS_VERTICES[:-1], axis=0), axis=1))
     assert i_goal * 0.1 > arc_last_corner + 100.0  # well along the final leg

@@ -11,7 +11,7 @@ import pytest
 from formation.run import Trainer
 from formation.sweep.runner import run_sweep
 from formation.sweep.spec import load_sweep
-from formation.sweep.trial import ERROR_FILE, TrialTask, run_trial
+from formation.sweep.trial import TrialTask, run_trial
 
 TINY_BASE = """\
 name: tiny
