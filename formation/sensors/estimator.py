@@ -5,7 +5,9 @@ bearing of the robot in front relative to the follower's heading, in (-pi, pi], 
 ``absolute_errors`` computes them from poses (ground truth, the poster's Fig. 2);
 ``estimate_from_readings`` estimates them from the 8 proximity distances alone with estimator v2
 (geometric inversion of the cone model, docs/sensors.md); ``embedded/estimator.py`` is the
-stdlib twin, held to 1e-12 by a parity test.
+stdlib twin, held to 1e-12 by a parity test. The env runs the stdlib twin per follower (plain
+floats beat ~60 small numpy calls for a handful of followers); this vectorised form is the
+batch reference used by the accuracy benchmark and the parity tests.
 """
 
 import math
