@@ -20,19 +20,10 @@ from formation.physics.track import TRACKS, Track
 from formation.physics.world import World, WorldConfig, line_up
 from formation.rewards import follower_reward
 from formation.scenario import Scenario, load_scenario
-from embedded.estimator import Estimator
-from formation.sensors.estimator import FRONT_SENSORS, absolute_errors
+from formation.sensors.estimator import FRONT_SENSORS
 from formation.sensors.floor import floor_readings
 from formation.sensors.noise import NoiseConfig, apply_noise
-from formation.sensors.proximity import scan
-
-
-def _pairs(first: np.ndarray, second: np.ndarray) -> np.ndarray:
-    """A new (n, 2) array with the two (n,) arrays as columns (cheaper than numpy.column_stack)."""
-    out = np.empty((first.shape[0], 2))
-    out[:, 0] = first
-    out[:, 1] = second
-    return out
+from formation.sensors.kernels import SensingKernels
 
 
 def _grid_index(coder: GridCoder) -> Callable[[float, float], int]:
@@ -165,9 +156,10 @@ class FormationEnv(ParallelEnv):
         self.distance_range = sc.state.distance_range
         self.angle_range = math.radians(sc.state.angle_range_deg)
         self._field_of_view = math.pi / 2 + self.aperture_rad / 2
-        self._estimator = Estimator(
-            body_radius=epuck.BODY_RADIUS_M, bearings=epuck.IR_BEARINGS_RAD, range_m=self.range_m,
-            optimal_distance=self.optimal_distance, use=FRONT_SENSORS, aperture_rad=self.aperture_rad,
+        self._kernels = SensingKernels(
+            self.n_followers + 1, body_radius=epuck.BODY_RADIUS_M, bearings=epuck.IR_BEARINGS_RAD,
+            range_m=self.range_m, aperture_rad=self.aperture_rad, optimal_distance=self.optimal_distance,
+            use=FRONT_SENSORS,
         )
         self._obs_space = spaces.Box(0.0, self.range_m, (8,), np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -279,20 +271,20 @@ class FormationEnv(ParallelEnv):
     def _sense(self, poses: np.ndarray) -> None:
         """IR scan of all robots, both error measures, and the learner's state (with its grid index)."""
         self.poses = poses
-        distances = scan(poses, self.world.walls, range_m=self.range_m, aperture_rad=self.aperture_rad)
+        kernels = self._kernels
+        distances = kernels.scan(poses, self.world.walls)
         distances = self.faults.distort_readings(distances, self._rng)
         if self.noise_config.enabled:
             distances = apply_noise(distances, self.noise_config, self._rng, range_m=self.range_m)
         self.readings = distances
-        true_d, true_a = absolute_errors(poses, self.optimal_distance)
-        self.true_errors = truth = _pairs(true_d, true_a)
-        # the robot's own estimator (embedded.estimator, plain floats: ~9x faster than the numpy
-        # estimate_from_readings for a few followers; the two agree to 1e-12, tests/integration)
-        estimates = [self._estimator(row) for row in distances[1:].tolist()]
-        est_d = np.array([e[0] for e in estimates])
-        est_a = np.array([e[1] for e in estimates])
-        lost = np.array([e[2] for e in estimates])
-        self.estimated_errors = _pairs(est_d, est_a)
+        self.true_errors = truth = kernels.absolute_errors(poses)
+        true_d, true_a = truth[:, 0], truth[:, 1]
+        # the robot's own estimator (embedded.estimator), compiled: columns distance error,
+        # angular error, lost (tests/sensors/test_sensor_kernels.py holds it to embedded/)
+        estimates = kernels.estimate(distances[1:])
+        self.estimated_errors = estimates[:, :2]
+        est_a = estimates[:, 1]
+        lost = estimates[:, 2] != 0.0
         self.sensed = ~lost
         distance = true_d + self.optimal_distance
         # ground truth: the predecessor is within reach of a front cone (ps2/ps5 edges at ±(90° + aperture/2))
