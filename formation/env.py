@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -13,12 +11,12 @@ from pettingzoo import ParallelEnv
 
 from formation.learners.grid import GridCoder
 from formation.learners.tilings import EdgeTiling, LogTiling
+from formation.env_kernels import follower_states_into, step_outcome_into
 from formation.faults import Faults
 from formation.physics import epuck
 from formation.physics.leader import Leader, LeaderConfig
 from formation.physics.track import TRACKS, Track
 from formation.physics.world import World, WorldConfig, line_up
-from formation.rewards import follower_reward
 from formation.scenario import Scenario, load_scenario
 from formation.sensors.estimator import FRONT_SENSORS
 from formation.sensors.floor import floor_readings
@@ -26,21 +24,14 @@ from formation.sensors.noise import NoiseConfig, apply_noise
 from formation.sensors.kernels import SensingKernels
 
 
-def _grid_index(coder: GridCoder) -> Callable[[float, float], int]:
-    """`coder.index` as a closure over plain lists: `bisect` on the inner edges of edge-defined
-    (log) tilings, the same rule as `Tiling.index` (tests/perf checks it against `coder.indices`)."""
+def _grid_edges(coder: GridCoder) -> tuple[np.ndarray, np.ndarray, int]:
+    """(inner edges of the first tiling, of the second, size of the second): the grid index is
+    `bisect_right(inner0, x0) * n1 + bisect_right(inner1, x1)`, the rule of edge-defined (log)
+    tilings' `Tiling.index` (`env_kernels.grid_index`; tests/perf checks it against the coder)."""
     first, second = coder.first, coder.second
     if not (isinstance(first, (LogTiling, EdgeTiling)) and isinstance(second, (LogTiling, EdgeTiling))):
-        return coder.index
-    inner0, inner1 = first.edges[1:-1].tolist(), second.edges[1:-1].tolist()
-    n1 = second.n
-
-    def index(x0: float, x1: float) -> int:
-        if x0 != x0 or x1 != x1:
-            raise ValueError("tiling input is NaN")
-        return bisect_right(inner0, x0) * n1 + bisect_right(inner1, x1)
-
-    return index
+        raise ValueError("the state grid must be made of edge-defined (log) tilings")
+    return np.ascontiguousarray(first.edges[1:-1]), np.ascontiguousarray(second.edges[1:-1]), second.n
 
 
 def make_track(scenario: Scenario) -> Track:
@@ -86,7 +77,8 @@ class FormationEnv(ParallelEnv):
     maximum 0.128 m/s (1000 steps/s).
 
     ## Rewards
-    `formation.rewards.follower_reward` with the scenario's `reward` weights: a bonus in the
+    `formation.rewards.follower_reward` (computed by its scalar twin `reward_of` in
+    `formation.env_kernels`) with the scenario's `reward` weights: a bonus in the
     optimal state tile, minus the normalised |distance error| and |angular error|, minus a
     penalty on the step a follower is declared lost or has a contact. The reward is computed
     from the **ground-truth** errors whatever the state source: IR cones also see walls and
@@ -146,7 +138,7 @@ class FormationEnv(ParallelEnv):
         self.noise_config = NoiseConfig(distance_sigma_m=noise.sigma_m, ambient_offset=noise.ambient_offset, ambient_sigma=noise.ambient_sigma)
         self.profile = sc.profile()
         self._coder = self.profile.state_coder()
-        self._state_index = _grid_index(self._coder)
+        self._grid = _grid_edges(self._coder)
         self._optimal_state = (self.profile.n_distance // 2) * self.profile.n_angle + self.profile.n_angle // 2
         self.range_m = sc.sensors.range_m
         self.aperture_rad = sc.sensors.aperture_rad
@@ -249,21 +241,18 @@ class FormationEnv(ParallelEnv):
         # 3. sense
         self._sense(world.poses())
         # 4. lost, collisions, re-placement, reward
-        unseen = self._unseen
-        unseen += 1
-        unseen[~self.lost] = 0
-        self.declared_lost = unseen >= self.lost_after_steps
+        n = self.n_followers
+        self.declared_lost = np.empty(n, bool)
+        self.episode_end = np.empty(n, bool)
+        self.reward = np.empty(n)
         self.collided = self._blame(contacts) if contacts.any else self._no_collisions
-        self.episode_end = self.declared_lost | self.collided
-        truth = self.true_errors
-        weights = self.scenario.reward
-        self.reward = follower_reward(
-            truth[:, 0], truth[:, 1], np.equal(self.true_index, self._optimal_state), self.declared_lost, self.collided,
-            w_cell=weights.optimal_cell, w_distance=weights.distance, w_angle=weights.angle,
-            w_lost=weights.lost, w_collision=weights.collision,
-            distance_range=self.distance_range, angle_range=self.angle_range,
+        w = self.scenario.reward
+        any_end = step_outcome_into(
+            self.lost, self._unseen, self.lost_after_steps, self.collided, self.true_errors, self._true_index,
+            self._optimal_state, w.optimal_cell, w.distance, w.angle, w.lost, w.collision,
+            self.distance_range, self.angle_range, self.declared_lost, self.episode_end, self.reward,
         )
-        if self.episode_end.any():
+        if any_end:
             self._replace(np.flatnonzero(self.episode_end))
         self.cycles += 1
 
@@ -278,32 +267,27 @@ class FormationEnv(ParallelEnv):
             distances = apply_noise(distances, self.noise_config, self._rng, range_m=self.range_m)
         self.readings = distances
         self.true_errors = truth = kernels.absolute_errors(poses)
-        true_d, true_a = truth[:, 0], truth[:, 1]
         # the robot's own estimator (embedded.estimator), compiled: columns distance error,
         # angular error, lost (tests/sensors/test_sensor_kernels.py holds it to embedded/)
         estimates = kernels.estimate(distances[1:])
         self.estimated_errors = estimates[:, :2]
-        est_a = estimates[:, 1]
-        lost = estimates[:, 2] != 0.0
-        self.sensed = ~lost
-        distance = true_d + self.optimal_distance
-        # ground truth: the predecessor is within reach of a front cone (ps2/ps5 edges at ±(90° + aperture/2))
-        self.lost = (distance > self._reach) | (np.abs(true_a) > self._field_of_view)
-        index = self._state_index
-        self.true_index = [index(d, a) for d, a in truth.tolist()]
-        if self._absolute_state:
-            self.state = truth
-            self.state_index = self.true_index
-        else:
-            self.state = state = self.estimated_errors.copy()
-            if lost.any():  # `lost` here: the IR sees nothing; state = (distance_range, last sensed angle)
-                last_angle = self._last_angle = np.where(lost, self._last_angle, est_a)
-                state[lost, 0] = self.distance_range
-                state[lost, 1] = last_angle[lost]
-            else:
-                self._last_angle = est_a
-            self.state_index = [index(d, a) for d, a in state.tolist()]
-        self.in_band = (distance >= self.band[0]) & (distance <= self.band[1])
+        n = self.n_followers
+        self.state = np.empty((n, 2))
+        state_index = np.empty(n, np.int64)
+        self._true_index = true_index = np.empty(n, np.int64)
+        self.lost = np.empty(n, bool)
+        self.sensed = np.empty(n, bool)
+        self.in_band = np.empty(n, bool)
+        inner0, inner1, n1 = self._grid
+        ok = follower_states_into(
+            truth, estimates, self._last_angle, self.optimal_distance, self._reach, self._field_of_view,
+            self.band[0], self.band[1], self.distance_range, self._absolute_state, inner0, inner1, n1,
+            self.state, state_index, true_index, self.lost, self.sensed, self.in_band,
+        )
+        if not ok:
+            raise ValueError("tiling input is NaN")
+        self.state_index = state_index.tolist()  # plain ints: what the learners index with
+        self.true_index = true_index.tolist()
 
     def _blame(self, contacts) -> np.ndarray:
         """Followers charged with a contact: walls, and the rear robot of every touching pair."""

@@ -110,7 +110,6 @@ class Trainer:
         interrupted = _Interrupt()
         bar = _progress(total, self.step_count, enabled=progress)
         chosen = [0] * len(agents)
-        ties: list[list[int]] = [[] for _ in agents]
         pairs = list(enumerate(agents))
         started = time.perf_counter() - self.wall_time_s
         self._set_epsilon(self.step_count)
@@ -120,13 +119,13 @@ class Trainer:
                     states = self.state_index
                     if fast:
                         for i, agent in pairs:
-                            chosen[i], ties[i] = agent.act_index(states[i], rng)
+                            chosen[i] = agent.act_index(states[i], rng)
                         env.step_arrays(actions_norm[chosen])
                         ends = env.episode_end.tolist()
                         rewards = env.reward.tolist()
                         next_states = env.state_index
                         for i, agent in pairs:
-                            agent.learn_index(states[i], chosen[i], rewards[i], next_states[i], ends[i], ties[i])
+                            agent.learn_index(states[i], chosen[i], rewards[i], next_states[i], ends[i])
                     else:
                         for i, agent in pairs:
                             chosen[i] = agent.act(int(states[i]), rng)

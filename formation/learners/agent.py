@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from formation.learners.gq_lambda import GQLambda
+from formation.learners.kernels import EXPLORE, act_first, learn_one_hot
 from formation.learners.persistence import read_agent_file, write_agent_file
 from formation.learners.policies import max_ties, sample_epsilon_greedy
 from formation.learners.profiles import PROFILES, Profile
@@ -76,6 +77,7 @@ class GQAgent:
         self._speeds = [self.action_coder.centre(a) for a in range(self.n_actions)]
         self._rows_of: NDArray[np.float64] | None = None
         self._rows: list[NDArray[np.float64]] = []
+        self._ties = np.empty(self.n_actions, np.int64)  # scratch of the kernels
 
     # -- encoding ------------------------------------------------------------------------------
     def state_index(self, state: State) -> int:
@@ -175,54 +177,30 @@ class GQAgent:
         return delta
 
     # -- fast path for training loops (same results as act / learn) --------------------------
-    def act_index(self, s: int, rng: np.random.Generator) -> tuple[int, list[int]]:
-        """`act` for a state index, unchecked; also returns the greedy ties of state s.
+    def act_index(self, s: int, rng: np.random.Generator) -> int:
+        """`act` for a state index, unchecked (`kernels.act_first`): draws exactly what `act`
+        draws and returns the same action."""
+        ties = self._ties
+        action = act_first(self.learner.theta, s, self.n_actions, self.config.epsilon, rng.random(), ties)
+        if action >= 0:
+            return action
+        choices = self.n_actions if action == EXPLORE else -action - 1
+        pick = min(int(rng.random() * choices), choices - 1)
+        return pick if action == EXPLORE else int(ties[pick])
 
-        Draws exactly what `act` draws. Pass the ties to `learn_index` for the transition from s
-        (valid while θ has not changed in between, as in act → env step → learn).
-        """
-        q = self._row(s).tolist()
-        _, ties = max_ties(q)
-        n = len(q)
-        if rng.random() < self.config.epsilon:
-            return min(int(rng.random() * n), n - 1), ties
-        if len(ties) == 1:
-            return ties[0], ties
-        return ties[min(int(rng.random() * len(ties)), len(ties) - 1)], ties
-
-    def learn_index(self, s: int, action: int, reward: float, next_state: int, terminal: bool, ties: list[int]) -> float:
-        """`learn(s, action, reward, next_state, terminal=terminal)` for state indices, unchecked,
-        with the greedy ties of s from `act_index`; default γ, λ and interest. Returns δ."""
+    def learn_index(self, s: int, action: int, reward: float, next_state: int, terminal: bool) -> float:
+        """`learn(s, action, reward, next_state, terminal=terminal)` for state indices, unchecked
+        except for the action's behaviour probability; default γ, λ and interest
+        (`kernels.learn_one_hot`, the same arithmetic as `learn`). Returns δ."""
         cfg = self.config
-        n_actions = self.n_actions
-        lam = cfg.lam
-        epsilon = cfg.epsilon
-        greedy = action in ties
-        behaviour = epsilon / n_actions + ((1.0 - epsilon) / len(ties) if greedy else 0.0)
-        target_epsilon = cfg.target_epsilon
-        target = target_epsilon / n_actions + ((1.0 - target_epsilon) / len(ties) if greedy else 0.0)
-        if behaviour <= 0.0:
+        learner = self.learner
+        delta = learn_one_hot(
+            *learner.kernel_arrays(), s, action, reward,
+            next_state, terminal, self.n_actions, learner.alpha, learner.eta, cfg.lam, cfg.gamma,
+            cfg.epsilon, cfg.target_epsilon, learner.trace_threshold, self._ties,
+        )
+        if delta != delta:
             raise ValueError(f"action {action} has behaviour probability 0 in state {s}")
-        rho = target / behaviour
-        if terminal:
-            gamma = 0.0
-            bar_idx: list[int] | tuple[int, ...] = ()
-            bar_val: list[float] | tuple[float, ...] = ()
-        else:
-            gamma = cfg.gamma
-            base = next_state * n_actions
-            _, next_ties = max_ties(self._row(next_state).tolist())
-            if target_epsilon != 0.0:
-                bar_idx = list(range(base, base + n_actions))
-                bar_val = [self._probability(next_ties, a, target_epsilon) for a in range(n_actions)]
-            elif len(next_ties) == 1:
-                bar_idx, bar_val = (base + next_ties[0],), (1.0,)
-            else:
-                bar_idx = [base + a for a in next_ties]
-                bar_val = [1.0 / len(next_ties)] * len(next_ties)
-        delta = self.learner.learn_sparse((s * n_actions + action,), (1.0,), bar_idx, bar_val, lam, gamma, reward, rho, 1.0)
-        if terminal:
-            self.learner.reset_traces()
         return delta
 
     observe = learn

@@ -12,6 +12,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from formation.learners.kernels import clear_traces, gq_update
+
 SparseVector = tuple[ArrayLike, ArrayLike]
 """A sparse vector as `(indices, values)`: 1-D arrays of equal length, indices unique."""
 
@@ -56,11 +58,12 @@ class GQLambda:
     ρ = 0 cuts the old trace while the current φ is still added. With η = 0 and ρ ∈ {0, 1}
     this is Watkins' Q(λ) with accumulating traces.
 
-    Trace storage: a dict `feature index -> trace value` holding only non-zero entries, so an
-    update costs O(active traces + nnz(φ) + nnz(φ̄)), never O(n_features). After the final
+    Trace storage: a dense array plus the list of stored (non-zero) entries in insertion order,
+    so an update costs O(active traces + nnz(φ) + nnz(φ̄)), never O(n_features). After the final
     decay, entries with |e_i| <= `trace_threshold` are dropped; the default 0 drops only exact
     zeros (e.g. after γλ = 0), so default results equal the dense equations exactly.
-    `theta` and `w` are numpy arrays; scalar access goes through memoryviews of them.
+    The update itself is `formation.learners.kernels.gq_update` (compiled when numba is
+    installed, `formation.jit`).
     """
 
     def __init__(
@@ -84,9 +87,11 @@ class GQLambda:
         self.trace_threshold = float(trace_threshold)
         self.theta = np.zeros(self.n_features) if theta is None else theta
         self.w = np.zeros(self.n_features)
-        self._e: dict[int, float] = {}
+        self._e = np.zeros(self.n_features)  # dense trace; only the stored entries are non-zero
+        self._order = np.zeros(self.n_features, np.int64)  # stored entries, insertion order
+        self._n_active = np.zeros(1, np.int64)
 
-    # -- weights: numpy arrays with memoryviews for fast scalar access ---------------------
+    # -- weights ----------------------------------------------------------------------------
     @property
     def theta(self) -> NDArray[np.float64]:
         """Main weights θ (Q = θᵀφ), 1-D float64 of length n_features."""
@@ -95,7 +100,6 @@ class GQLambda:
     @theta.setter
     def theta(self, value: ArrayLike) -> None:
         self._theta = self._checked_weights(value, "theta")
-        self._theta_mv = memoryview(self._theta)
 
     @property
     def w(self) -> NDArray[np.float64]:
@@ -105,7 +109,6 @@ class GQLambda:
     @w.setter
     def w(self, value: ArrayLike) -> None:
         self._w = self._checked_weights(value, "w")
-        self._w_mv = memoryview(self._w)
 
     def _checked_weights(self, value: ArrayLike, name: str) -> NDArray[np.float64]:
         array = np.array(value, dtype=np.float64)  # always a private, C-contiguous copy
@@ -116,27 +119,31 @@ class GQLambda:
     # -- traces ------------------------------------------------------------------------------
     def traces(self) -> NDArray[np.float64]:
         """The eligibility trace e as a dense 1-D array (a copy)."""
-        dense = np.zeros(self.n_features)
-        if self._e:
-            dense[list(self._e)] = list(self._e.values())
-        return dense
+        return self._e.copy()
 
     @property
     def n_active_traces(self) -> int:
         """Number of stored (non-pruned) trace entries."""
-        return len(self._e)
+        return int(self._n_active[0])
 
     def set_traces(self, dense: ArrayLike) -> None:
-        """Replace e by a dense 1-D array (the inverse of `traces()`, for checkpoints)."""
+        """Replace e by a dense 1-D array (the inverse of `traces()`, for checkpoints); the
+        non-zero entries are stored in index order."""
         values = np.asarray(dense, dtype=np.float64)
         if values.shape != (self.n_features,):
             raise ValueError(f"traces must have shape ({self.n_features},), got {values.shape}")
         nonzero = np.flatnonzero(values)
-        self._e = dict(zip(nonzero.tolist(), values[nonzero].tolist()))
+        self._e = values.copy()
+        self._order[: nonzero.size] = nonzero
+        self._n_active[0] = nonzero.size
+
+    def kernel_arrays(self) -> tuple[NDArray[np.float64], ...]:
+        """(θ, w, e, order, n_active): the arrays `formation.learners.kernels` update in place."""
+        return self._theta, self._w, self._e, self._order, self._n_active
 
     def reset_traces(self) -> None:
         """e ← 0 (episode start)."""
-        self._e.clear()
+        clear_traces(self._e, self._order, self._n_active)
 
     # -- learning ----------------------------------------------------------------------------
     def learn(
@@ -166,66 +173,10 @@ class GQLambda:
         rho: float,
         interest: float = 1.0,
     ) -> float:
-        """`learn` on Python sequences of ints / floats, unchecked (the fast path). Returns δ."""
-        theta, w, e = self._theta_mv, self._w_mv, self._e
-        phi = tuple(zip(phi_indices, phi_values))
-        phi_bar = tuple(zip(phi_bar_indices, phi_bar_values))
-
-        # δ ← R + γ θᵀφ̄ − θᵀφ
-        theta_phi_bar = 0.0
-        for i, v in phi_bar:
-            theta_phi_bar += theta[i] * v
-        theta_phi = 0.0
-        for i, v in phi:
-            theta_phi += theta[i] * v
-        delta = reward + gamma * theta_phi_bar - theta_phi
-
-        # The remaining lines run as ONE pass over the stored trace entries; each entry goes
-        # through them in SPEC order. φ's entries are taken out first and done after the pass,
-        # so every index is visited once and all reads of w see the old w.
-        a_delta = self.alpha * delta
-        b_delta = self.alpha * self.eta * delta
-        decay = gamma * lam
-        threshold = self.trace_threshold
-        if rho == 0.0:
-            e.clear()  # ρ = 0 cuts the old trace (φ is still added below)
-        phi_old = [e.pop(i, 0.0) for i, _ in phi]
-        w_e = 0.0
-        dropped: list[int] = []
-        for i, v in e.items():
-            v *= rho  # e ← ρ e + I φ          (entries outside φ)
-            w_e += w[i] * v  # wᵀe, old w
-            theta[i] += a_delta * v  # θ ← θ + α (δ e ...
-            w[i] += b_delta * v  # w ← w + αη (δ e ...
-            v *= decay  # e ← γ λ e
-            e[i] = v
-            if -threshold <= v <= threshold:
-                dropped.append(i)
-        w_phi = 0.0
-        for (i, v), old in zip(phi, phi_old):
-            x = rho * old + interest * v  # e ← ρ e + I φ          (φ's entries)
-            w_e += w[i] * x  # wᵀe, old w
-            w_phi += w[i] * v  # wᵀφ, old w
-            theta[i] += a_delta * x  # θ ← θ + α (δ e ...
-            w[i] += b_delta * x  # w ← w + αη (δ e ...
-            x *= decay  # e ← γ λ e
-            e[i] = x
-            if -threshold <= x <= threshold:
-                dropped.append(i)
-        # θ ← θ + α (... − γ (1−λ)(wᵀe) φ̄)
-        correction = self.alpha * gamma * (1.0 - lam) * w_e
-        if correction != 0.0:
-            for i, v in phi_bar:
-                theta[i] -= correction * v
-        # w ← w + αη (... − (wᵀφ) φ)
-        w_correction = self.alpha * self.eta * w_phi
-        if w_correction != 0.0:
-            for i, v in phi:
-                w[i] -= w_correction * v
-        if dropped:
-            if decay == 0.0:
-                e.clear()
-            else:
-                for i in dropped:
-                    del e[i]
-        return delta
+        """`learn` on sequences (or arrays) of ints / floats, unchecked (the fast path). Returns δ."""
+        return gq_update(
+            self._theta, self._w, self._e, self._order, self._n_active,
+            np.asarray(phi_indices, dtype=np.int64), np.asarray(phi_values, dtype=np.float64),
+            np.asarray(phi_bar_indices, dtype=np.int64), np.asarray(phi_bar_values, dtype=np.float64),
+            self.alpha, self.eta, lam, gamma, reward, rho, interest, self.trace_threshold,
+        )

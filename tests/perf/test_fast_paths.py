@@ -70,13 +70,13 @@ def test_act_index_and_learn_index_equal_act_and_learn(config):
     s = 12
     for step in range(3000):
         a = plain.act(s, rng_plain)
-        b, ties = fast.act_index(s, rng_fast)
+        b = fast.act_index(s, rng_fast)
         assert a == b
         reward = float(world.normal())
         terminal = bool(world.random() < 0.05)
         s_next = int(world.integers(n_states)) if step % 3 else s  # revisits make ties and traces
         d_plain = plain.learn(s, a, reward, s_next, terminal=terminal)
-        d_fast = fast.learn_index(s, b, reward, s_next, terminal, ties)
+        d_fast = fast.learn_index(s, b, reward, s_next, terminal)
         assert d_plain == d_fast
         s = s_next
     assert np.array_equal(plain.learner.theta, fast.learner.theta)
