@@ -18,10 +18,13 @@ sample. Windowed values are exact over whole chunks (the window is rounded to ch
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+
+from formation.jit import kernel
 
 STABLE_SHARE = 0.95
 """3x3 share the stabilisation step requires to hold from then on."""
@@ -148,12 +151,13 @@ class MetricsTracker:
         self.abs_angle[row] = abs_angle
         self.losses += lost
         self.collisions += collided
-        if self._last_heading is not None:
-            turn = np.angle(np.exp(1j * (headings - self._last_heading)))
-            if self._last_turn is not None:
-                self.heading_jerk += np.abs(turn - self._last_turn)
-            self._last_turn = turn
-        self._last_heading = np.array(headings, dtype=float)
+        if self._last_heading is None:
+            self._last_heading = np.array(headings, dtype=float)
+        else:
+            first_turn = self._last_turn is None
+            if first_turn:
+                self._last_turn = np.empty_like(self._last_heading)
+            _heading_step(headings, self._last_heading, self._last_turn, self.heading_jerk, first_turn)
         self.row += 1
         self.steps += 1
         if self.row == self.chunk:
@@ -291,3 +295,16 @@ class MetricsTracker:
             "leader_smoothness": float(smooth[0]),
             "followers": followers,
         }
+
+
+@kernel
+def _heading_step(headings, last_heading, last_turn, heading_jerk, first_turn):
+    """Per robot: turn = heading change wrapped to (-pi, pi]; heading_jerk += |turn - last turn|
+    (not on the first turn); then last_turn, last_heading = turn, heading (in place)."""
+    for i in range(headings.shape[0]):
+        change = headings[i] - last_heading[i]
+        turn = math.atan2(math.sin(change), math.cos(change))
+        if not first_turn:
+            heading_jerk[i] += abs(turn - last_turn[i])
+        last_turn[i] = turn
+        last_heading[i] = headings[i]

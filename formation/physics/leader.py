@@ -66,7 +66,7 @@ class LeaderConfig:
         return 0.5 * (self.min_speed_m_s + self.max_speed_m_s)
 
 
-def line_position(readings: np.ndarray, sensor_spacing: float) -> float:
+def line_position(readings: np.ndarray | tuple[float, float, float], sensor_spacing: float) -> float:
     """Centroid estimate of the line's lateral position (+ = left) from (left, centre, right) readings."""
     left, centre, right = (float(value) for value in readings)
     total = left + centre + right
@@ -105,10 +105,11 @@ class Leader:
         mean = cfg.mean_speed_m_s
         speed = mean + (self.speed_m_s - mean) * self._decay + self._kick * float(rng.standard_normal())
         self.speed_m_s = speed = min(max(speed, cfg.min_speed_m_s), cfg.max_speed_m_s)
-        if float(np.sum(readings)) < cfg.lost_threshold:
+        left, centre, right = (float(value) for value in readings)
+        if left + centre + right < cfg.lost_threshold:
             omega = self._last_side * cfg.lost_turn_rate_rad_s
         else:
-            y_line = line_position(readings, cfg.sensor_spacing_m)
+            y_line = line_position((left, centre, right), cfg.sensor_spacing_m)
             if y_line != 0.0:
                 self._last_side = math.copysign(1.0, y_line)
             omega = speed * 2.0 * y_line / (cfg.lookahead_m**2 + y_line**2)

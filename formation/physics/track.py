@@ -36,6 +36,10 @@ class Track(ABC):
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest line point of each of points (N, 2): (s (N,), signed lateral offset (N,), + = left)."""
 
+    def lateral_offset(self, points: np.ndarray) -> np.ndarray:
+        """The signed lateral offset (N,) of `project` alone (the floor sensors need only this)."""
+        return self.project(points)[1]
+
     def arc_delta(self, s_from: np.ndarray | float, s_to: np.ndarray | float) -> np.ndarray | float:
         """Signed arc length from s_from to s_to the short way round, in [-length/2, length/2)."""
         half = self.length / 2.0
@@ -78,6 +82,9 @@ class Circle(Track):
         dy = points[..., 1] - self.centre[1]
         s = np.mod(np.arctan2(dy, dx), 2.0 * np.pi) * self.radius
         return s, self.radius - np.hypot(dx, dy)
+
+    def lateral_offset(self, points: np.ndarray) -> np.ndarray:
+        return self.radius - np.hypot(points[..., 0] - self.centre[0], points[..., 1] - self.centre[1])
 
 
 _ELLIPSE_TABLE_SIZE = 4096

@@ -19,7 +19,11 @@ profile is smooth and symmetric in d, so a controller gets a continuous signal.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from formation.jit import kernel
 
 from formation.physics.epuck import FLOOR_SENSOR_FORWARD_M, FLOOR_SENSOR_LATERAL_M
 from formation.physics.track import Track
@@ -65,7 +69,37 @@ def floor_readings(
     forward: float = FLOOR_SENSOR_FORWARD_M,
     lateral: tuple[float, float, float] = FLOOR_SENSOR_LATERAL_M,
 ) -> np.ndarray:
-    """Readings (N, 3) in [0, 1] (left, centre, right; 1 = on the line) of robots at poses (N, 3)."""
-    points = floor_sensor_points(poses, forward, lateral)
-    _, offset = track.project(points.reshape(-1, 2))
-    return line_profile(offset, line_width, spot_scale).reshape(points.shape[0], 3)
+    """Readings (N, 3) in [0, 1] (left, centre, right; 1 = on the line) of robots at poses (N, 3).
+
+    The same as `line_profile(track.lateral_offset(floor_sensor_points(...)))`, with the two
+    pure parts as compiled loops (`_points_into`, `_profile_into`): the env calls this every step
+    for one robot, where numpy's per-call cost dominates (tests/sensors checks both forms agree).
+    """
+    poses = np.ascontiguousarray(poses, dtype=np.float64)
+    points = np.empty((poses.shape[0] * len(lateral), 2))
+    _points_into(poses, forward, np.asarray(lateral, dtype=np.float64), points)
+    readings = np.empty(points.shape[0])
+    _profile_into(track.lateral_offset(points), line_width, spot_scale, readings)
+    return readings.reshape(poses.shape[0], len(lateral))
+
+
+@kernel
+def _points_into(poses, forward, lateral, out):
+    """`floor_sensor_points` into `out` (N * 3, 2): (x, y) + e^(i heading) (forward + i lateral)."""
+    n = lateral.shape[0]
+    for r in range(poses.shape[0]):
+        c, s = math.cos(poses[r, 2]), math.sin(poses[r, 2])
+        for k in range(n):
+            out[r * n + k, 0] = poses[r, 0] + (c * forward - s * lateral[k])
+            out[r * n + k, 1] = poses[r, 1] + (c * lateral[k] + s * forward)
+
+
+@kernel
+def _profile_into(distance, line_width, spot_scale, out):
+    """`line_profile` of each distance into `out`."""
+    half = line_width / 2.0
+    inverse = 1.0 / (2.0 * spot_scale)
+    edge = half / (2.0 * spot_scale)
+    for i in range(distance.shape[0]):
+        scaled = distance[i] * inverse
+        out[i] = 0.5 * (math.tanh(edge - scaled) + math.tanh(edge + scaled))
