@@ -36,7 +36,7 @@ import pymunk.batch as batch
 
 from formation.physics import epuck
 from formation.physics.contacts import Contacts, ContactRecorder
-from formation.physics.kinematics import wrap_angle
+from formation.jit import kernel
 from formation.physics.track import Circle, Track
 
 ROBOT_COLLISION_TYPE = 1
@@ -237,6 +237,7 @@ class World:
             range(1, 2 * self._n, 2)
         )
         self._robot_rows = _as_index(robot_rows)
+        self._robot_row_array = np.asarray(robot_rows, dtype=np.int64)
         self._control_rows = _as_index(control_rows)
         self._read_stride, self._angle_col, self._pos_col, self._vel_col = _read_layout()
         self._flat_angle = _flat_index(self._robot_rows, self._read_stride, self._angle_col)
@@ -368,10 +369,8 @@ class World:
     # ------------------------------------------------------------------ state
     def poses(self) -> np.ndarray:
         """New (N, 3) array of poses (x, y, heading), headings wrapped to (-pi, pi]."""
-        rows = self._state[self._robot_rows]
         out = np.empty((self._n, 3))
-        out[:, 0:2] = rows[:, self._pos_col : self._pos_col + 2]
-        out[:, 2] = wrap_angle(rows[:, self._angle_col])
+        _poses_into(self._state, self._robot_row_array, self._pos_col, self._angle_col, out)
         return out
 
     def velocities(self) -> np.ndarray:
@@ -422,6 +421,18 @@ def _read_layout() -> tuple[int, int, int, int]:
         raise RuntimeError("unexpected pymunk.batch write layout")
     fields = batch.BodyFields
     return layout.float_stride, layout[fields.ANGLE][0], layout[fields.POSITION][0], layout[fields.VELOCITY][0]
+
+
+@kernel
+def _poses_into(state, rows, pos_col, angle_col, out):
+    """Poses of the body records `state[rows]` into `out` (N, 3), headings wrapped to (-pi, pi]
+    by `kinematics.wrap_angle`'s formula."""
+    two_pi = 2.0 * math.pi
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        out[i, 0] = state[r, pos_col]
+        out[i, 1] = state[r, pos_col + 1]
+        out[i, 2] = math.pi - (math.pi - state[r, angle_col]) % two_pi
 
 
 def _as_index(rows: list[int]) -> slice | np.ndarray:
