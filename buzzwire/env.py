@@ -14,7 +14,9 @@ from buzzwire import render as draw
 from buzzwire.actions import N_ACTIONS, action_table, transition, wrap_angle
 from buzzwire.config import BuzzWireConfig
 from buzzwire.features import LoopFeatures, encode, loop_features
-from buzzwire.geometry import corner_distance_sq, goal_index, loop_corners, to_loop_frame
+from buzzwire import kernels
+from buzzwire.geometry import goal_index, loop_corners
+from buzzwire.kernels import hits_corner
 from buzzwire.neighbours import NeighbourGrid, Neighbourhood
 from buzzwire.wires import WIRES, end_walls, sample_wire, validation_wires
 
@@ -267,7 +269,7 @@ class BuzzWireEnv(gym.Env):
     def _local(self, pose: Pose) -> tuple[Neighbourhood, np.ndarray, np.ndarray]:
         """The grid neighbourhood of ``pose`` and its points (wire, then walls) in the loop frame (u, w)."""
         near = self._grid.around(pose[0], pose[1])
-        u, w = to_loop_frame(near.x, near.y, pose)
+        u, w = kernels.to_loop_frame(near.x, near.y, pose[0], pose[1], pose[2])
         return near, u, w
 
     def _hits(self, pose: Pose, local: tuple[Neighbourhood, np.ndarray, np.ndarray] | None = None) -> bool:
@@ -278,7 +280,7 @@ class BuzzWireEnv(gym.Env):
         _, u, w = self._local(pose) if local is None else local
         if not u.size:
             return False
-        return bool(corner_distance_sq(u, w, self.config.diameter, self.config.length).min() <= self._r2)
+        return bool(hits_corner(u, w, self.config.diameter, self.config.length, self._r2))  # corner_distance_sq <= r2
 
     def _observe(
         self, pose: Pose, local: tuple[Neighbourhood, np.ndarray, np.ndarray] | None = None
@@ -292,13 +294,11 @@ class BuzzWireEnv(gym.Env):
         index, linked = near.wire_index, near.linked
         if index.size:
             u, w = u[: near.n_wire], w[: near.n_wire]
-            r2 = u * u + w * w
-            nearest = int(r2.argmin())
+            r2, nearest = kernels.squared_norms(u, w, near.n_wire)
         if not index.size or r2[nearest] >= self._grid.radius**2:
             index, linked = self._wire_index, self._wire_linked
-            u, w = to_loop_frame(self._wire[:, 0], self._wire[:, 1], pose)
-            r2 = u * u + w * w
-            nearest = int(r2.argmin())
+            u, w = kernels.to_loop_frame(self._wire[:, 0], self._wire[:, 1], pose[0], pose[1], pose[2])
+            r2, nearest = kernels.squared_norms(u, w, len(u))
         progress = int(index[nearest])
         cfg = self.config
         features = loop_features(

@@ -35,6 +35,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from buzzwire import kernels
+
 
 class LoopFeatures(NamedTuple):
     """Raw (un-encoded) feature values of one loop pose."""
@@ -145,13 +147,16 @@ def loop_features(
     if linked is None:
         linked = linked_segments(index)
     half_d = diameter / 2.0
-    w_front = edge_crossing(u, w, index, linked, length / 2.0, half_d, progress)
-    w_back = edge_crossing(u, w, index, linked, -length / 2.0, half_d, progress)
-    i4 = roi_point(u, w, index, linked, distance_roi, progress, r2)
+    if r2 is None:
+        r2 = u * u + w * w
+    # the compiled forms of edge_crossing and roi_point (buzzwire.kernels; equal, tested)
+    front, w_front = kernels.edge_crossing(u, w, index, linked, length / 2.0, half_d, progress)
+    back, w_back = kernels.edge_crossing(u, w, index, linked, -length / 2.0, half_d, progress)
+    i4 = kernels.roi_point(u, w, index, linked, distance_roi, progress, r2)
     phi = min(max(math.atan2(i4[1], i4[0]), -math.pi / 2.0), math.pi / 2.0)
     return LoopFeatures(
-        d_bd=None if w_front is None else half_d - w_front,
-        d_ac=None if w_back is None else half_d - w_back,
+        d_bd=half_d - w_front if front else None,
+        d_ac=half_d - w_back if back else None,
         theta=theta,
         phi=phi,
         roi_point=i4,

@@ -1,0 +1,91 @@
+"""The buzz-wire env's per-step geometry as compiled loops (`formation.jit`).
+
+Scalar forms of `features.edge_crossing`, `features.roi_point`, `geometry.to_loop_frame` and the
+hit test (`geometry.corner_distance_sq(...).min() <= r_wire**2`): at every step they run on the few
+dozen wire points near the loop, where numpy's per-call cost dominates. Same arithmetic, same
+tie rules; tests/buzzwire/test_kernels.py holds each to its numpy form.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from formation.jit import kernel
+
+
+@kernel
+def edge_crossing(u, w, index, linked, u_edge, half_width, progress):
+    """`features.edge_crossing` as (found, w of the crossing): the crossing of the segment whose
+    wire index is nearest `progress` (ties: the lower index) among those within the edge."""
+    found = False
+    best_w, best_gap = 0.0, 0
+    for k in range(u.shape[0] - 1):
+        if not linked[k] or (u[k] > u_edge) == (u[k + 1] > u_edge):
+            continue
+        w_cross = w[k] + (u_edge - u[k]) / (u[k + 1] - u[k]) * (w[k + 1] - w[k])
+        if abs(w_cross) > half_width:
+            continue
+        gap = abs(index[k] - progress)
+        if not found or gap < best_gap:
+            found, best_w, best_gap = True, w_cross, gap
+    return found, best_w
+
+
+@kernel
+def roi_point(u, w, index, linked, radius, progress, r2):
+    """`features.roi_point`: where the wire, followed forward from wire index `progress`, first
+    leaves the disc of `radius` (the point itself if already outside; the last point if never)."""
+    rho2 = radius * radius
+    start = 0
+    while start < index.shape[0] and index[start] < progress:  # searchsorted, side="left"
+        start += 1
+    if r2[start] >= rho2:
+        return u[start], w[start]
+    for k in range(start, u.shape[0] - 1):
+        if linked[k] and r2[k] < rho2 <= r2[k + 1]:
+            u0, w0, du, dw = u[k], w[k], u[k + 1] - u[k], w[k + 1] - w[k]
+            qa = du * du + dw * dw
+            qb = 2.0 * (u0 * du + w0 * dw)
+            qc = r2[k] - rho2
+            s = (-qb + math.sqrt(qb * qb - 4.0 * qa * qc)) / (2.0 * qa)
+            return u0 + s * du, w0 + s * dw
+    return u[u.shape[0] - 1], w[w.shape[0] - 1]
+
+
+@kernel
+def hits_corner(u, w, diameter, length, r2_limit):
+    """True if a point (u, w) in the loop frame lies within sqrt(`r2_limit`) of a corner A–D
+    (`geometry.corner_distance_sq(u, w, diameter, length).min() <= r2_limit`)."""
+    for k in range(u.shape[0]):
+        du = abs(u[k]) - length / 2.0
+        dw = abs(w[k]) - diameter / 2.0
+        if du * du + dw * dw <= r2_limit:
+            return True
+    return False
+
+
+@kernel
+def to_loop_frame(xs, ys, x, y, theta):
+    """`geometry.to_loop_frame`: new arrays (u, w) of the points (xs, ys) in the frame of a loop
+    at (x, y, theta)."""
+    cos_t, sin_t = math.cos(theta), math.sin(theta)
+    u, w = np.empty(xs.shape[0]), np.empty(xs.shape[0])
+    for k in range(xs.shape[0]):
+        dx, dy = xs[k] - x, ys[k] - y
+        u[k] = cos_t * dx + sin_t * dy
+        w[k] = cos_t * dy - sin_t * dx
+    return u, w
+
+
+@kernel
+def squared_norms(u, w, n):
+    """(u**2 + w**2 of the first n points, index of the smallest: first of equal ones)."""
+    r2 = np.empty(n)
+    nearest = 0
+    for k in range(n):
+        r2[k] = u[k] * u[k] + w[k] * w[k]
+        if r2[k] < r2[nearest]:
+            nearest = k
+    return r2, nearest

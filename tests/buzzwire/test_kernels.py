@@ -1,0 +1,62 @@
+"""`buzzwire.kernels` against the numpy functions they compile: edge crossings, I4, the loop
+frame, squared norms and the hit test, on wire pieces cut like the env's neighbourhoods."""
+
+import math
+
+import numpy as np
+import pytest
+
+from buzzwire import kernels
+from buzzwire.features import edge_crossing, linked_segments, roi_point
+from buzzwire.geometry import corner_distance_sq, to_loop_frame
+from buzzwire.wires import validation_wires
+
+
+def _pieces(count=300, seed=0):
+    """Loop-frame wire pieces: a validation wire seen from a random pose near it, with gaps in
+    the index (as the neighbourhood grid leaves) and a progress index among the points."""
+    rng = np.random.default_rng(seed)
+    wires = validation_wires(20, amp_max=20.0, percent_sine=0.75)
+    for _ in range(count):
+        wire = wires[int(rng.integers(len(wires)))]
+        k = int(rng.integers(len(wire)))
+        pose = (*(wire[k] + rng.normal(0.0, 2.0, 2)), float(rng.uniform(-math.pi, math.pi)))
+        keep = np.sort(rng.choice(len(wire), size=min(len(wire), int(rng.integers(5, 60))), replace=False))
+        keep = np.union1d(keep, np.arange(max(0, k - 8), min(len(wire), k + 8)))
+        u, w = to_loop_frame(wire[keep, 0], wire[keep, 1], pose)
+        yield pose, wire[keep], u, w, keep.astype(np.int64), int(keep[int(rng.integers(len(keep)))])
+
+
+def test_edge_crossing_kernel_equals_numpy():
+    seen = 0
+    for _, _, u, w, index, progress in _pieces():
+        linked = linked_segments(index)
+        for u_edge, half in ((5.0, 5.0), (-5.0, 5.0), (0.0, 40.0)):
+            want = edge_crossing(u, w, index, linked, u_edge, half, progress)
+            found, got = kernels.edge_crossing(u, w, index, linked, u_edge, half, progress)
+            assert found == (want is not None)
+            if found:
+                assert got == want
+                seen += 1
+    assert seen > 50
+
+
+@pytest.mark.parametrize("radius", [3.0, 12.0, 1000.0])
+def test_roi_point_kernel_equals_numpy(radius):
+    for _, _, u, w, index, progress in _pieces(200, seed=1):
+        linked, r2 = linked_segments(index), u * u + w * w
+        assert kernels.roi_point(u, w, index, linked, radius, progress, r2) == roi_point(u, w, index, linked, radius, progress, r2)
+
+
+def test_loop_frame_norms_and_hits_kernels_equal_numpy():
+    hit_some = 0
+    for pose, points, u, w, _, _ in _pieces(300, seed=2):
+        got_u, got_w = kernels.to_loop_frame(points[:, 0], points[:, 1], *pose)
+        assert np.array_equal(got_u, u) and np.array_equal(got_w, w)
+        r2, nearest = kernels.squared_norms(u, w, len(u))
+        assert np.array_equal(r2, u * u + w * w) and nearest == int((u * u + w * w).argmin())
+        for limit in (0.25, 4.0):
+            want = bool(corner_distance_sq(u, w, 10.0, 10.0).min() <= limit)
+            assert kernels.hits_corner(u, w, 10.0, 10.0, limit) == want
+            hit_some += want
+    assert hit_some > 10
