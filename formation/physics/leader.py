@@ -105,7 +105,7 @@ class Leader:
         mean = cfg.mean_speed_m_s
         speed = mean + (self.speed_m_s - mean) * self._decay + self._kick * float(rng.standard_normal())
         self.speed_m_s = speed = min(max(speed, cfg.min_speed_m_s), cfg.max_speed_m_s)
-        left, centre, right = (float(value) for value in readings)
+        left, centre, right = readings.tolist() if isinstance(readings, np.ndarray) else map(float, readings)
         if left + centre + right < cfg.lost_threshold:
             omega = self._last_side * cfg.lost_turn_rate_rad_s
         else:
