@@ -163,14 +163,17 @@ def machine() -> str:
     except OSError:
         pass
     versions = []
-    for name in ("numpy", "pymunk", "pettingzoo", "gymnasium", "rerun-sdk"):
+    for name in ("numpy", "numba", "pymunk", "pettingzoo", "gymnasium", "rerun-sdk"):
         try:
             versions.append(f"{name} {metadata.version(name)}")
         except metadata.PackageNotFoundError:
             versions.append(f"{name} missing")
+    from formation import jit
+
     load = " ".join(f"{x:.1f}" for x in os.getloadavg())
+    kernels = "compiled (numba)" if jit.ENABLED else "interpreted (no numba or FORMATION_JIT=0)"
     return (f"{model}, {os.cpu_count()} cores, load average {load}; Python {platform.python_version()}, "
-            + ", ".join(versions))
+            + ", ".join(versions) + f"; kernels {kernels}")
 
 
 def peak_memory_mib() -> float:

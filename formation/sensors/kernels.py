@@ -12,7 +12,8 @@ Same models as their references, written as scalar loops so that numba can compi
 * `absolute_errors_into` is `formation.sensors.estimator.absolute_errors`.
 
 tests/sensors/test_sensor_kernels.py holds each to its reference (1e-12) on random layouts, and
-the compiled form to the interpreted one. `SensingKernels` packs the constants once for an env.
+the compiled form to the interpreted one bit for bit. (Lengths are `sqrt(x*x + y*y)`, correctly
+rounded in both forms, not `math.hypot`, whose CPython and numba versions differ in the last bit.) `SensingKernels` packs the constants once for an env.
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ def scan_into(poses, walls, body_radius, cos_b, sin_b, range_m, cos_half, sin_ha
                 p = max(left_x, right_x)
                 q = max(left_y, -right_y)
                 if q <= 0.0:  # centre direction inside the cone: nearest point on the centre line
-                    p = math.hypot(lx, ly)
+                    p = math.sqrt(lx * lx + ly * ly)
                     q = 0.0
                 chord2 = r2 - q * q
                 if chord2 < 0.0:
@@ -92,7 +93,8 @@ def scan_into(poses, walls, body_radius, cos_b, sin_b, range_m, cos_half, sin_ha
                 foot_x, foot_y = -ex / norm2, ey / norm2  # -conj(e) / |e|^2
                 foot = rel_x * foot_x - rel_y * foot_y
                 t = min(max(foot, lo), hi)  # convex in t: clamp the unconstrained foot
-                d = math.hypot(rel_x + t * ex, rel_y + t * ey)
+                near_x, near_y = rel_x + t * ex, rel_y + t * ey
+                d = math.sqrt(near_x * near_x + near_y * near_y)
                 if d < best:
                     best = d
             if best < 0.0:
@@ -200,7 +202,7 @@ def estimate_into(distances, sensors, use, pairs, body_radius, cos_half, optimal
             reach = nearest + body_radius
             cx = sensors[best, 0] + reach * sensors[best, 2]
             cy = sensors[best, 1] + reach * sensors[best, 3]
-        out[f, 0] = math.hypot(cx, cy) - optimal_distance
+        out[f, 0] = math.sqrt(cx * cx + cy * cy) - optimal_distance
         out[f, 1] = math.atan2(cy, cx)
         out[f, 2] = 0.0
 
@@ -213,7 +215,7 @@ def absolute_errors_into(poses, optimal_distance, out):
     for f in range(poses.shape[0] - 1):
         dx = poses[f, 0] - poses[f + 1, 0]
         dy = poses[f, 1] - poses[f + 1, 1]
-        out[f, 0] = math.hypot(dx, dy) - optimal_distance
+        out[f, 0] = math.sqrt(dx * dx + dy * dy) - optimal_distance
         bearing = math.atan2(dy, dx) - poses[f + 1, 2]
         out[f, 1] = math.pi - (math.pi - bearing) % two_pi
 

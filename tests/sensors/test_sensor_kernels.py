@@ -159,12 +159,12 @@ def test_compiled_sensing_kernels_equal_their_interpreted_form():
         compiled, interpreted = np.empty((5, 8)), np.empty((5, 8))
         kernels.scan_into(*args, compiled)
         jit.interpreted(kernels.scan_into)(*args, interpreted)
-        np.testing.assert_allclose(compiled, interpreted, rtol=0.0, atol=1e-15)
+        assert np.array_equal(compiled, interpreted)
         est = (compiled[1:], sensing.sensors, sensing.use, sensing.pairs, sensing.body_radius, sensing.cos_half, 0.13)
         got, want = np.empty((4, 3)), np.empty((4, 3))
         kernels.estimate_into(*est, got)
         jit.interpreted(kernels.estimate_into)(*est, want)
-        np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-15)
+        assert np.array_equal(got, want)
 
 
 @pytest.mark.parametrize("name", sorted(TRACKS))
