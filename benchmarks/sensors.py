@@ -3,7 +3,7 @@
     python benchmarks/sensors.py              # median us per scan, R = 2, 5, 9, 17, 33
     python benchmarks/sensors.py --accuracy [--aperture-deg A]  # estimator vs ground truth
     python benchmarks/sensors.py --equivalence  # worst excess of the Pymunk fans (test layouts)
-    python benchmarks/sensors.py --estimator    # estimator v2 cost (numpy, stdlib) vs the v1 formula
+    python benchmarks/sensors.py --estimator    # estimator v2 cost (compiled, stdlib) vs the v1 formula
 
 Timing: robots scattered in a 1 m box arena (4 thin walls), default sensor profile. The Pymunk
 column casts ``segment_query_first`` rays from every sensor (3 rays per cone like Enki, or a fan
@@ -23,6 +23,7 @@ import numpy as np
 import pymunk
 
 from formation.sensors.estimator import absolute_errors, estimate_from_readings
+from formation.sensors.kernels import SensingKernels
 from formation.sensors.proximity import (
     APERTURE_RAD,
     BODY_RADIUS_M,
@@ -88,18 +89,21 @@ def timing() -> None:
     machine = platform.processor() or platform.machine()
     print(f"{machine}, numpy {np.__version__}, pymunk {pymunk.version}")
     print("median CPU us per scan (all sensors of all robots), 4 box walls")
-    print("robots | analytic scan us | pymunk 3 rays/cone us"
+    print("robots | compiled scan us | analytic numpy scan us | pymunk 3 rays/cone us"
           f" | pymunk 1-deg fan ({len(fan1deg)} rays) us")
     for n in (2, 5, 9, 17, 33):
         poses = layout(n, rng)
         space = build_space(poses)
         scan(poses, BOX)  # warm the per-wall cache
+        sensing = SensingKernels(n, body_radius=BODY_RADIUS_M, bearings=IR_BEARINGS_RAD, range_m=RANGE_M,
+                                 aperture_rad=APERTURE_RAD, optimal_distance=0.0, use=range(8))
+        compiled = median_us(lambda: sensing.scan(poses, BOX), number=2000)
         analytic = median_us(lambda: scan(poses, BOX), number=2000)
         three = median_us(lambda: pymunk_fan_scan(space, poses, fan3), number=max(1, 200 // n))
         dense = median_us(
             lambda: pymunk_fan_scan(space, poses, fan1deg), number=max(1, 20 // n), repeat=5
         )
-        print(f"{n:6d} | {analytic:16.1f} | {three:21.0f} | {dense:29.0f}")
+        print(f"{n:6d} | {compiled:16.1f} | {analytic:22.1f} | {three:21.0f} | {dense:29.0f}")
     print("(1 m box arena; thin walls. Pymunk column: a prepared Space, queries only.)")
 
 
@@ -203,7 +207,7 @@ def accuracy(aperture_rad: float) -> None:
 
 
 def estimator_timing() -> None:
-    """Median CPU us per estimate_from_readings call (v2) vs the v1 formula, F followers."""
+    """Median CPU us per estimate_from_readings call (v2, the compiled kernel) vs the v1 formula, F followers."""
     import sys
 
     sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))
@@ -212,14 +216,14 @@ def estimator_timing() -> None:
     readings, _, _ = grid_readings(APERTURE_RAD)
     rng = np.random.default_rng(0)
     est = Estimator(body_radius=BODY_RADIUS_M, bearings=IR_BEARINGS_RAD, range_m=RANGE_M, optimal_distance=0.0)
-    print("followers | v2 numpy us/call | v1 formula numpy us/call | v2 embedded (stdlib) us/call")
+    print("followers | v2 compiled (estimate_from_readings) us/call | v1 formula numpy us/call | v2 embedded (stdlib) us/call")
     for f in (1, 4, 16):
         batch = readings[rng.choice(len(readings), f)]
         rows = batch.tolist()
         v2 = median_us(lambda: estimate_from_readings(batch, optimal_distance=0.0), number=2000)
         v1 = median_us(lambda: v1_estimate(batch), number=2000)
         stdlib = median_us(lambda: [est(r) for r in rows], number=2000)
-        print(f"{f:9d} | {v2:16.1f} | {v1:24.1f} | {stdlib:28.1f}")
+        print(f"{f:9d} | {v2:44.1f} | {v1:24.1f} | {stdlib:28.1f}")
 
 
 def equivalence() -> None:

@@ -20,8 +20,6 @@ from formation.sensors.proximity import APERTURE_RAD, BODY_RADIUS_M, IR_BEARINGS
 
 FRONT_SENSORS = (0, 1, 2, 5, 6, 7)
 """Sensors used by the estimator: ps3/ps4 face backwards, where the follower behind is."""
-TOLERANCE = 1e-9
-"""Slack in m of the geometric acceptance tests (same as embedded.estimator.TOLERANCE)."""
 
 
 def absolute_errors(poses: np.ndarray, optimal_distance: float) -> tuple[np.ndarray, np.ndarray]:
