@@ -2,9 +2,9 @@
 
     .venv/bin/python benchmarks/step_parts.py [--calls 3000] [--repeats 5]
 
-Trains `scenarios/paper-line4.yaml` for 2000 steps, then times every piece of the step
-(`FormationEnv.step_arrays`, the agents' act/learn, the metrics) by calling it repeatedly on the
-current state: the best of `--repeats` runs of `--calls` calls, in µs per call, and the number
+Trains `scenarios/paper-line4.yaml` for 2000 steps, then times every piece of the step but the
+physics (`FormationEnv.step_arrays`' leader and sensing, the agents' act/learn, the metrics) by
+calling it repeatedly on the current state: the best of `--repeats` runs of `--calls` calls, in µs per call, and the number
 of calls per env step. The pieces are not exactly additive (caches, the loop around them):
 compare their sum with the full row of `formation bench`.
 """
@@ -44,8 +44,6 @@ def main(argv: list[str] | None = None) -> None:
         pieces = [
             ("leader: floor readings + command", 1, lambda: env.leader.command(
                 floor_readings(env.track, poses[:1], line_width=env._line_width)[0], rng)),
-            ("world.set_wheel_speeds", 1, lambda: env.world.set_wheel_speeds(env._actions)),
-            ("world.step (4 Pymunk substeps)", 1, env.world.step),
             ("world.poses", 1, env.world.poses),
             ("env._sense (scan, estimator, states)", 1, lambda: env._sense(poses)),
             ("  of which kernels.scan", 1, lambda: env._kernels.scan(poses, walls)),
@@ -65,7 +63,8 @@ def main(argv: list[str] | None = None) -> None:
         for label, per_step, call in pieces:
             best = min(timeit.repeat(call, number=args.calls, repeat=args.repeats)) / args.calls * 1e6
             print(f"{label:45s} {best:8.1f} {per_step:10d} {best * per_step:8.1f}")
-    print("(compare the sum with `formation bench`'s full row: the loop around the pieces costs the rest)")
+    print("(physics, set_wheel_speeds + World.step, is `formation bench`'s bare row: stepping it here over and"
+          " over would drive the robots into each other; compare the sum with bench's full row)")
 
 
 if __name__ == "__main__":

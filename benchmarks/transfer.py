@@ -22,12 +22,8 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import sys
 import time
 from pathlib import Path
-
-# benchmarks/embedded.py would shadow the `embedded` package: import from the repository root.
-sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 import numpy as np
 

@@ -4,7 +4,7 @@ Both profiles, random weights files built here, a stream of realistic raw IR rea
 front at a wandering gap and bearing, never lost, so every step learns). Compares the sparse runtime with a
 dense pure-Python GQ(lambda) reference plugged into the same runtime, and checks they agree.
 
-    .venv/bin/python benchmarks/embedded.py [--steps 20000] [--repeats 5]
+    .venv/bin/python benchmarks/embedded_runtime.py [--steps 20000] [--repeats 5]
 
 Prints medians over the repeats. Target (issue 5): full profile <= 50 us per learning step.
 """

@@ -1,6 +1,6 @@
 """Speed of the buzz-wire env: BuzzWire-v3 steps per second (median of repeats).
 
-Run: .venv/bin/python benchmarks/buzzwire.py [--steps N] [--repeats R]
+Run: .venv/bin/python benchmarks/buzzwire_env.py [--steps N] [--repeats R]
 Policies: 'random' (uniform actions; many hits near the start) and 'mostly-forward' (action 16,
 +u, with probability 0.8, else uniform: the loop travels and meets new grid cells). Resets on
 termination/truncation are included in the time. 'unwrapped' is the bare env, 'make' the
@@ -12,21 +12,14 @@ less than wall time; the wall-time median is printed too.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
-import sys
 import time
 import warnings
 
-# This script is itself called buzzwire.py: drop its folder from sys.path so that
-# `import buzzwire` below finds the package, not this file.
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+import gymnasium as gym
+import numpy as np
 
-import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
-
-import buzzwire  # noqa: E402, F401  (registers the ids)
+import buzzwire  # noqa: F401  (registers the ids)
 
 
 def actions(policy: str, n: int, rng: np.random.Generator) -> list[int]:
