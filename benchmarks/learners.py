@@ -159,6 +159,16 @@ def bench_profile(profile: str, calls: int, repeats: int) -> list[tuple[str, flo
         agent.act(pairs[i], rng)
 
     rows.append(("GQAgent.act ((distance, angle))", median_us(run_agent_act_pair, calls, repeats), ""))
+
+    def run_learn_index(i: int) -> None:
+        agent.learn_index(states[i], acts[i], 1.0, states[i + 1], False)
+
+    rows.append(("GQAgent.learn_index (training loop)", median_us(run_learn_index, calls, repeats), "one compiled kernel"))
+
+    def run_act_index(i: int) -> None:
+        agent.act_index(states[i], rng)
+
+    rows.append(("GQAgent.act_index (training loop)", median_us(run_act_index, calls, repeats), "one compiled kernel"))
     return rows
 
 
