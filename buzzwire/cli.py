@@ -67,6 +67,7 @@ def with_overrides(scenario: Any, assignments: list[str]) -> Any:
 def _train(args: argparse.Namespace) -> int:
     from buzzwire.scenario import load_scenario
     from buzzwire.train import train
+    from formation.jit import announce_compilation
 
     scenario = load_scenario(args.scenario)
     if args.set:
@@ -83,6 +84,7 @@ def _train(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / "buzzwire" / f"{args.scenario.stem}-seed{scenario.run.seed}"
     if out.exists() and not out.is_dir():
         raise UsageError(f"{out}: exists and is not a folder")
+    announce_compilation()
     metrics = train(scenario, out, progress=not args.no_progress)
     final = metrics["final_validation"]
     print(

@@ -52,6 +52,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from formation.run import RunFolderError, Trainer, with_run_overrides
     from formation.scenario import load_scenario
     from formation.yamlconfig import ConfigError
+    from formation.jit import announce_compilation
+
+    announce_compilation()
 
     try:
         if args.resume:

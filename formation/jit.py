@@ -15,8 +15,10 @@ install or an edit pays the compile time (a few seconds).
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Callable
-from typing import TypeVar
+from pathlib import Path
+from typing import TextIO, TypeVar
 
 F = TypeVar("F", bound=Callable)
 
@@ -32,11 +34,42 @@ if os.environ.get("FORMATION_JIT", "1") != "0":
         ENABLED = True
 
 
+_KERNELS: list[Callable] = []
+"""Every function passed to `kernel`, in import order."""
+
+
 def kernel(function: F) -> F:
     """`numba.njit(cache=True)(function)` when `ENABLED`, else `function` itself."""
+    _KERNELS.append(function)
     if not ENABLED:
         return function
     return numba.njit(cache=True)(function)
+
+
+def uncached() -> list[str]:
+    """Imported kernels that have no compiled cache on disk yet (empty when not `ENABLED`).
+
+    Looks for numba's index file `__pycache__/<module>.<name>-<line>.py<ver>.nbi` beside each
+    kernel's source (numba's layout for `cache=True`).
+    """
+    if not ENABLED:
+        return []
+    version = f"py{sys.version_info.major}{sys.version_info.minor}"
+    missing = []
+    for function in _KERNELS:
+        source = Path(function.__code__.co_filename)
+        index = source.parent / "__pycache__" / (
+            f"{source.stem}.{function.__qualname__}-{function.__code__.co_firstlineno}.{version}.nbi")
+        if not index.exists():
+            missing.append(f"{function.__module__}.{function.__qualname__}")
+    return missing
+
+
+def announce_compilation(stream: TextIO | None = None) -> None:
+    """Say so on `stream` (stderr) when kernels will be compiled first: it takes a while once."""
+    if uncached():
+        print("compiling the simulation kernels with numba (once after an install or an upgrade; "
+              "up to a minute, cached afterwards) ...", file=stream or sys.stderr, flush=True)
 
 
 def interpreted(function: Callable) -> Callable:
