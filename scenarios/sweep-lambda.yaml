@@ -1,6 +1,6 @@
 # Sweep (not a scenario): `formation sweep scenarios/sweep-lambda.yaml`.
 # Trace decay lambda x 5 seeds on the poster's scenario, shortened to 40 k steps per trial
-# (about 15 min for all 20 trials on 2 workers at ~500 steps/s each; docs/sweep.md has the table).
+# (8 min for all 20 trials on 1 worker at ~2 200 steps/s on a slow 2.0 GHz core; docs/sweep.md has the table).
 base: paper-line4.yaml
 seeds: [0, 1, 2, 3, 4]
 grid:
