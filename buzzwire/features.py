@@ -191,12 +191,8 @@ def encode(
     size = 2 * n_enc_line + n_enc_circle + n_enc_angle
     if out is None:
         out = np.zeros(size, dtype=np.int8)
-    else:
-        out[:] = 0
-    if features.d_bd is not None:
-        out[line_bin(features.d_bd, diameter, n_enc_line)] = 1
-    if features.d_ac is not None:
-        out[n_enc_line + line_bin(features.d_ac, diameter, n_enc_line)] = 1
-    out[2 * n_enc_line + circle_bin(features.theta, n_enc_circle)] = 1
-    out[2 * n_enc_line + n_enc_circle + angle_bin(features.phi, n_enc_angle)] = 1
+    nan = math.nan
+    kernels.encode_into(nan if features.d_bd is None else features.d_bd,
+                        nan if features.d_ac is None else features.d_ac,
+                        features.theta, features.phi, diameter, n_enc_line, n_enc_circle, n_enc_angle, out)
     return out

@@ -1,7 +1,7 @@
 """The buzz-wire env's per-step geometry as compiled loops (`formation.jit`).
 
-Scalar forms of `features.edge_crossing`, `features.roi_point`, `geometry.to_loop_frame` and the
-hit test (`geometry.corner_distance_sq(...).min() <= r_wire**2`): at every step they run on the few
+Scalar forms of `features.edge_crossing`, `features.roi_point`, `geometry.to_loop_frame`, `features.encode` and
+the hit test (`geometry.corner_distance_sq(...).min() <= r_wire**2`): at every step they run on the few
 dozen wire points near the loop, where numpy's per-call cost dominates. Same arithmetic, same
 tie rules; tests/buzzwire/test_kernels.py holds each to its numpy form.
 """
@@ -89,3 +89,18 @@ def squared_norms(u, w, n):
         if r2[k] < r2[nearest]:
             nearest = k
     return r2, nearest
+
+
+@kernel
+def encode_into(d_bd, d_ac, theta, phi, diameter, n_line, n_circle, n_angle, out):
+    """`features.encode` into `out` (zeroed first): one-hot [d_BD | d_AC | theta | phi], an
+    absent crossing (NaN) leaving its block all zeros; the bins of `line_bin`, `circle_bin`,
+    `angle_bin`."""
+    out[:] = 0
+    if d_bd == d_bd:
+        out[min(max(int(math.floor(d_bd / diameter * n_line)), 0), n_line - 1)] = 1
+    if d_ac == d_ac:
+        out[n_line + min(max(int(math.floor(d_ac / diameter * n_line)), 0), n_line - 1)] = 1
+    out[2 * n_line + int(math.floor((theta + math.pi) / (2.0 * math.pi) * n_circle)) % n_circle] = 1
+    angle = min(max(int(math.floor((phi + math.pi / 2.0) / math.pi * n_angle)), 0), n_angle - 1)
+    out[2 * n_line + n_circle + angle] = 1

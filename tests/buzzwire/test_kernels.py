@@ -60,3 +60,26 @@ def test_loop_frame_norms_and_hits_kernels_equal_numpy():
             assert kernels.hits_corner(u, w, 10.0, 10.0, limit) == want
             hit_some += want
     assert hit_some > 10
+
+
+def test_encode_kernel_equals_the_bins():
+    from buzzwire.features import LoopFeatures, angle_bin, circle_bin, encode, line_bin
+
+    rng = np.random.default_rng(3)
+    edges = np.concatenate([np.linspace(-1, 11, 49), rng.uniform(-1, 11, 300)])  # bin edges exactly, too
+    for k, d in enumerate(edges):
+        d_ac = None if k % 5 == 0 else float(edges[-k])
+        d_bd = None if k % 7 == 0 else float(d)
+        theta = float(rng.choice([-math.pi, math.pi, rng.uniform(-math.pi, math.pi)]))
+        phi = float(rng.uniform(-math.pi / 2, math.pi / 2)) if k % 3 else math.pi / 2
+        features = LoopFeatures(d_bd=d_bd, d_ac=d_ac, theta=theta, phi=phi, roi_point=(0.0, 0.0))
+        want = np.zeros(50, np.int8)
+        if d_bd is not None:
+            want[line_bin(d_bd, 10.0, 9)] = 1
+        if d_ac is not None:
+            want[9 + line_bin(d_ac, 10.0, 9)] = 1
+        want[18 + circle_bin(theta, 21)] = 1
+        want[39 + angle_bin(phi, 11)] = 1
+        got = encode(features, diameter=10.0, n_enc_line=9, n_enc_circle=21, n_enc_angle=11)
+        assert np.array_equal(got, want)
+        assert np.array_equal(encode(features, diameter=10.0, n_enc_line=9, n_enc_circle=21, n_enc_angle=11, out=np.ones(50, np.int8)), want)
