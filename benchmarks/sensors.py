@@ -95,7 +95,7 @@ def timing() -> None:
         poses = layout(n, rng)
         space = build_space(poses)
         scan(poses, BOX)  # warm the per-wall cache
-        sensing = SensingKernels(n, body_radius=BODY_RADIUS_M, bearings=IR_BEARINGS_RAD, range_m=RANGE_M,
+        sensing = SensingKernels(body_radius=BODY_RADIUS_M, bearings=IR_BEARINGS_RAD, range_m=RANGE_M,
                                  aperture_rad=APERTURE_RAD, optimal_distance=0.0, use=range(8))
         compiled = median_us(lambda: sensing.scan(poses, BOX), number=2000)
         analytic = median_us(lambda: scan(poses, BOX), number=2000)

@@ -9,10 +9,10 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from formation.learners.grid import GridCoder
-from formation.learners.tilings import EdgeTiling, LogTiling
 from formation.env_kernels import follower_states_into, step_outcome_into
 from formation.faults import Faults
+from formation.learners.grid import GridCoder
+from formation.learners.tilings import EdgeTiling, LogTiling
 from formation.physics import epuck
 from formation.physics.leader import Leader, LeaderConfig
 from formation.physics.track import TRACKS, Track
@@ -20,8 +20,8 @@ from formation.physics.world import World, WorldConfig, line_up
 from formation.scenario import Scenario, load_scenario
 from formation.sensors.estimator import FRONT_SENSORS
 from formation.sensors.floor import floor_readings
-from formation.sensors.noise import NoiseConfig, apply_noise
 from formation.sensors.kernels import SensingKernels
+from formation.sensors.noise import NoiseConfig, apply_noise
 
 
 def _grid_edges(coder: GridCoder) -> tuple[np.ndarray, np.ndarray, int]:
@@ -149,7 +149,7 @@ class FormationEnv(ParallelEnv):
         self.angle_range = math.radians(sc.state.angle_range_deg)
         self._field_of_view = math.pi / 2 + self.aperture_rad / 2
         self._kernels = SensingKernels(
-            self.n_followers + 1, body_radius=epuck.BODY_RADIUS_M, bearings=epuck.IR_BEARINGS_RAD,
+            body_radius=epuck.BODY_RADIUS_M, bearings=epuck.IR_BEARINGS_RAD,
             range_m=self.range_m, aperture_rad=self.aperture_rad, optimal_distance=self.optimal_distance,
             use=FRONT_SENSORS,
         )

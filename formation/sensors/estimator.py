@@ -67,5 +67,5 @@ def estimate_from_readings(
 @lru_cache(maxsize=32)
 def _kernels(bearings: tuple[float, ...], body_radius: float, aperture_rad: float, use: tuple[int, ...],
              optimal_distance: float) -> SensingKernels:
-    return SensingKernels(0, body_radius=body_radius, bearings=bearings, range_m=RANGE_M,
+    return SensingKernels(body_radius=body_radius, bearings=bearings, range_m=RANGE_M,
                           aperture_rad=aperture_rad, optimal_distance=optimal_distance, use=use)

@@ -221,11 +221,10 @@ def absolute_errors_into(poses, optimal_distance, out):
 
 
 class SensingKernels:
-    """The constants of one sensor geometry, packed once, and output buffers for N followers."""
+    """The constants of one sensor geometry, packed once for the kernels."""
 
     def __init__(
         self,
-        n_robots: int,
         *,
         body_radius: float,
         bearings: Sequence[float],
@@ -250,7 +249,6 @@ class SensingKernels:
         ])
         self.use = np.array(use, dtype=np.int64)
         self.pairs = np.array(adjacent_pairs(list(bearings), list(use)), dtype=np.int64).reshape(-1, 2)
-        self.n_robots = n_robots
 
     def scan(self, poses: np.ndarray, walls: np.ndarray) -> np.ndarray:
         """A new (R, K) array of sensor distances (`scan_into`)."""

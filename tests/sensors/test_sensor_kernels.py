@@ -22,9 +22,9 @@ APERTURE = math.radians(70.0)
 WALLS = World(1).walls
 
 
-def _sensing(n_robots=5, aperture=APERTURE, optimal=0.13):
+def _sensing(aperture=APERTURE, optimal=0.13):
     return kernels.SensingKernels(
-        n_robots, body_radius=epuck.BODY_RADIUS_M, bearings=epuck.IR_BEARINGS_RAD, range_m=0.15,
+        body_radius=epuck.BODY_RADIUS_M, bearings=epuck.IR_BEARINGS_RAD, range_m=0.15,
         aperture_rad=aperture, optimal_distance=optimal, use=FRONT_SENSORS,
     )
 
@@ -65,7 +65,7 @@ def test_scan_kernel_equals_the_numpy_scan(aperture):
 
 def test_scan_kernel_apex_inside_another_robot_reads_zero():
     poses = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]])  # ps0/ps7 apexes inside the robot ahead
-    got = _sensing(2).scan(poses, np.zeros((0, 4)))
+    got = _sensing().scan(poses, np.zeros((0, 4)))
     assert got[0, 0] == 0.0 and got[0, 7] == 0.0
     assert np.array_equal(np.isinf(got), np.isinf(scan(poses, np.zeros((0, 4)))))
 
@@ -98,7 +98,7 @@ def test_scan_kernel_cone_edge_exactly_parallel_to_a_wall():
 def test_scan_kernel_walls_against_brute_force():
     rng = np.random.default_rng(5)
     half = APERTURE / 2
-    sensing = _sensing(1)
+    sensing = _sensing()
     checked = 0
     for _ in range(60):
         pose = np.array([[rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), rng.uniform(-math.pi, math.pi)]])
