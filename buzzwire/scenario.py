@@ -19,7 +19,7 @@ from formation.yamlconfig import ConfigError, load_model
 __all__ = ["ConfigError", "EnvSection", "LearnerSection", "RunSection", "Scenario", "load_scenario"]
 
 
-TilingName = Literal["concat", "joint", "joint_theta", "joint_pairs"]
+TilingName = Literal["concat", "joint", "joint_theta", "joint_pairs", "concat_joint_pairs", "singles_joint_pairs"]
 """The names of buzzwire.tiling.TILINGS (a test keeps them in step)."""
 
 
@@ -130,8 +130,22 @@ class LearnerSection(_Frozen):
     """Epsilon of the target policy (0 = greedy target, Greedy-GQ(lambda))."""
     exclude_noop: bool = True
     """Never take action 13, the no-op (0, 0, 0): see docs/buzzwire-training.md."""
+    exclude_backward: bool = False
+    """Never take the 9 actions that move backwards (-u, Table C.4 rows with i_u = 0): see docs/buzzwire-training.md."""
+    exclude_diagonal: bool = False
+    """Never take the 12 combined translations (u and w both nonzero, Table C.4's 1/sqrt(2) moves)."""
     initial_q: float = 0.0
     """Initial value of every theta entry, divided by the number of tilings (Q at start)."""
+    average_start: int | None = Field(None, ge=0)
+    """Iterate (Polyak) averaging of theta from this training step on (None = off): validation, selection and the saved weights use the average, learning the raw theta (buzzwire/averaging.py)."""
+    average_horizon: int | None = Field(None, ge=1)
+    """None: uniform mean of the iterates since average_start; N: theta_bar += (theta - theta_bar) / min(n, N)."""
+
+    @model_validator(mode="after")
+    def _horizon_needs_start(self) -> LearnerSection:
+        if self.average_horizon is not None and self.average_start is None:
+            raise ValueError("average_horizon needs average_start")
+        return self
 
     def step_size(self, step: int) -> float:
         """Step size (before the division by the number of tilings) at a training step."""

@@ -15,6 +15,9 @@ Named choices (``TILINGS``), measured in docs/buzzwire-training.md:
 * ``joint``: one joint grid d_BD x d_AC x phi (theta left out; the thesis found it useless).
 * ``joint_theta``: one joint grid over all four blocks.
 * ``joint_pairs``: the joint grid plus the three pairwise grids of d_BD, d_AC, phi.
+* ``concat_joint_pairs``: ``concat`` and ``joint_pairs`` stacked (generalisation of the linear
+  blocks plus the discrimination of the grids).
+* ``singles_joint_pairs``: the same without the theta block (no tiling sees theta).
 """
 
 from __future__ import annotations
@@ -34,6 +37,8 @@ TILINGS: dict[str, tuple[tuple[int, ...], ...]] = {
     "joint": ((0, 1, 3),),
     "joint_theta": ((0, 1, 2, 3),),
     "joint_pairs": ((0, 1, 3), (0, 1), (0, 3), (1, 3)),
+    "concat_joint_pairs": ((0,), (1,), (2,), (3,), (0, 1, 3), (0, 1), (0, 3), (1, 3)),
+    "singles_joint_pairs": ((0,), (1,), (3,), (0, 1, 3), (0, 1), (0, 3), (1, 3)),
 }
 """Tiling choice name (scenario ``learner.tiling``) -> the blocks joined by each tiling."""
 

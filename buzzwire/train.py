@@ -7,7 +7,7 @@ wires, and writes the run folder:
 
 | file | content |
 |---|---|
-| `weights.npz` | the agent (:meth:`TiledGQAgent.save`, versioned, no pickle), with the scenario JSON; with ``keep_best`` the weights of the validation point that did best on the *selection* wires (another seeded set), else the last |
+| `weights.npz` | the agent (:meth:`TiledGQAgent.save`, versioned, no pickle), with the scenario JSON; with ``keep_best`` the weights of the validation point that did best on the *selection* wires (another seeded set), else the last; with ``learner.average_start`` a validation point's weights are the iterate average (buzzwire/averaging.py) once it has begun |
 | `scenario.json` | the resolved scenario |
 | `metrics.json` | training windows and validations (see :func:`window_summary`), wall time, steps/s |
 | `curves.png` | episode length and mean/max/min return, training and validation (report.py) |
@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from buzzwire.agent import TiledGQAgent
+from buzzwire.averaging import IterateAverage
 from buzzwire.env import BuzzWireEnv
 from buzzwire.evaluate import EpisodeResult, evaluate, summarise
 from buzzwire.scenario import Scenario
@@ -37,6 +38,10 @@ from buzzwire.wires import VALIDATION_SEED, WIRE_SETS, validation_wires
 
 NOOP_ACTION = 13
 """Table C.4 row 13 = 9 * 1 + 3 * 1 + 1: (0, 0, 0), the move that does nothing."""
+BACKWARD_ACTIONS = tuple(9 * i_w + i_theta for i_w in range(3) for i_theta in range(3))
+"""Table C.4 rows 9 * i_w + 3 * 0 + i_theta: the nine moves with -u (backwards in the loop frame)."""
+DIAGONAL_ACTIONS = tuple(9 * i_w + 3 * i_u + i_theta for i_w in (0, 2) for i_u in (0, 2) for i_theta in range(3))
+"""Table C.4 rows with i_u and i_w both not 1: the twelve combined (1/sqrt(2)) translations."""
 METRICS_VERSION = 1
 """Version of the metrics.json layout."""
 
@@ -80,6 +85,18 @@ def selection_score(summary: dict[str, Any]) -> tuple[int, int, float]:
     return (summary["finished"], -summary["episodes_with_hits"], summary["mean_return"])
 
 
+def excluded_actions(noop: bool, backward: bool, diagonal: bool = False) -> tuple[int, ...]:
+    """The actions the agent never takes (sorted): the no-op, the backward and/or the diagonal moves."""
+    excluded = set()
+    if noop:
+        excluded.add(NOOP_ACTION)
+    if backward:
+        excluded.update(BACKWARD_ACTIONS)
+    if diagonal:
+        excluded.update(DIAGONAL_ACTIONS)
+    return tuple(sorted(excluded))
+
+
 def make_agent(scenario: Scenario, sizes: tuple[int, ...]) -> TiledGQAgent:
     """A fresh agent from the scenario's learner section."""
     learner = scenario.learner
@@ -92,8 +109,23 @@ def make_agent(scenario: Scenario, sizes: tuple[int, ...]) -> TiledGQAgent:
         target_epsilon=learner.target_epsilon,
         initial_q=learner.initial_q,
         tiling_name=learner.tiling,
-        excluded_actions=(NOOP_ACTION,) if learner.exclude_noop else (),
+        excluded_actions=excluded_actions(learner.exclude_noop, learner.exclude_backward, learner.exclude_diagonal),
     )
+
+
+def make_average(scenario: Scenario) -> IterateAverage | None:
+    """The scenario's iterate average of theta (``learner.average_start``), or None if off."""
+    learner = scenario.learner
+    if learner.average_start is None:
+        return None
+    return IterateAverage(learner.average_start, learner.average_horizon)
+
+
+def evaluated_theta(agent: TiledGQAgent, average: IterateAverage | None) -> np.ndarray:
+    """The weights a validation point evaluates: the iterate average once it exists, else the last theta."""
+    if average is not None and average.value is not None:
+        return average.value
+    return agent.learner.theta
 
 
 @dataclass
@@ -127,9 +159,11 @@ def train_steps(
     on_interval: Callable[[int, float], None],
     log: TrainingLog,
     on_progress: Callable[[int], None] = lambda n: None,
+    average: IterateAverage | None = None,
 ) -> None:
     """The training loop proper: ``scenario.run.steps`` steps, ``on_interval(step, epsilon)``
-    every ``validation_interval`` steps and at the end, ``on_progress(n)`` every 1000 steps."""
+    every ``validation_interval`` steps and at the end, ``on_progress(n)`` every 1000 steps;
+    ``average.update(step, theta)`` after every step's update if given."""
     run, learner = scenario.run, scenario.learner
     max_steps, interval = run.max_episode_steps, run.validation_interval
     obs, _ = env.reset(seed=run.seed)
@@ -155,6 +189,8 @@ def train_steps(
             next_q = agent.q_values(next_rows)
             agent.learn(rows, action, reward, rho, next_rows, next_q)
             rows, q = next_rows, agent.q_values(next_rows)  # q after the update
+        if average is not None:
+            average.update(step, agent.learner.theta)
         if finished or length >= max_steps:
             log.window.append(EpisodeResult(length, total, finished, hits))
             obs, _ = env.reset()
@@ -182,6 +218,8 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
     wires = validation_set(scenario)
     selection = selection_set(scenario) if scenario.run.keep_best else []
     agent = make_agent(scenario, env.config.feature_sizes)
+    average = make_average(scenario)
+    greedy = make_agent(scenario, env.config.feature_sizes)  # holds the evaluated weights
     rng = np.random.default_rng(scenario.run.seed)
     log = TrainingLog()
     bar = tqdm(total=scenario.run.steps, unit="step", disable=not progress, dynamic_ncols=True)
@@ -196,28 +234,30 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
         t0 = time.perf_counter()
         log.training.append(window_summary(log.window, step, epsilon))
         log.window.clear()
-        summary = {"step": step, **summarise(evaluate(eval_env, agent, wires, max_steps=max_steps))}
+        greedy.learner.theta = evaluated_theta(agent, average)  # a copy
+        summary = {"step": step, **summarise(evaluate(eval_env, greedy, wires, max_steps=max_steps))}
         log.validation.append(summary)
         if selection:
-            chosen = {"step": step, **summarise(evaluate(eval_env, agent, selection, max_steps=max_steps))}
+            chosen = {"step": step, **summarise(evaluate(eval_env, greedy, selection, max_steps=max_steps))}
             log.selection.append(chosen)
             if not best or selection_score(chosen) > selection_score(best["selection"]):
-                best.update(selection=chosen, validation=summary, theta=agent.learner.theta.copy(), w=agent.learner.w.copy())
+                best.update(selection=chosen, validation=summary, theta=greedy.learner.theta.copy(), w=agent.learner.w.copy())
         eval_seconds += time.perf_counter() - t0
         bar.set_postfix(val_finish=f"{summary['finish_rate']:.2f}", val_hits=summary["hits"])
 
-    train_steps(env, agent, scenario, rng, on_interval=on_interval, log=log, on_progress=bar.update)
+    train_steps(env, agent, scenario, rng, on_interval=on_interval, log=log, on_progress=bar.update, average=average)
     bar.close()
     final = log.validation[-1]
+    greedy.learner.w = agent.learner.w
     if best:
-        agent.learner.theta[:] = best["theta"]
-        agent.learner.w[:] = best["w"]
+        greedy.learner.theta = best["theta"]
+        greedy.learner.w = best["w"]
         final = best["validation"]
     wall = time.perf_counter() - started
     cpu = time.process_time() - cpu_started
     train_seconds = wall - eval_seconds
     scenario_json = scenario.model_dump_json()
-    agent.save(out / "weights.npz", scenario=scenario_json)
+    greedy.save(out / "weights.npz", scenario=scenario_json)
     (out / "scenario.json").write_text(json.dumps(json.loads(scenario_json), indent=2) + "\n")
     metrics = {
         "metrics_version": METRICS_VERSION,
@@ -232,12 +272,13 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
         "validation": log.validation,
         "selection": log.selection,
         "kept_step": final["step"],
+        "averaged_from_step": None if average is None else average.start,
         "final_validation": final,
     }
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     report.draw_curves(metrics, out / "curves.png")
     recording.record_validation(
-        out / "validation.rrd", eval_env, agent, wires[: scenario.run.recorded_episodes],
+        out / "validation.rrd", eval_env, greedy, wires[: scenario.run.recorded_episodes],
         max_steps=scenario.run.max_episode_steps,
     )
     return metrics

@@ -24,9 +24,10 @@ def along(arc, j, ds):
     return int(np.clip(np.searchsorted(arc, arc[j] + ds), 0, len(arc) - 1))
 
 
-def scripted_episode(env, wire, max_steps=400):
-    """Greedy one-step look-ahead: among the non-hitting actions, move towards a point a little
-    ahead on the wire and turn towards the local chord direction. Returns (finished, steps, hits)."""
+def scripted_episode(env, wire, max_steps=400, excluded=()):
+    """Greedy one-step look-ahead: among the non-hitting actions (minus ``excluded``), move towards
+    a point a little ahead on the wire and turn towards the local chord direction.
+    Returns (finished, steps, hits)."""
     env.reset(options={"wire": wire})
     cfg = env.config
     obstacles = np.concatenate((env.wire, env.walls))
@@ -49,6 +50,8 @@ def scripted_episode(env, wire, max_steps=400):
         near = obstacles[np.hypot(obstacles[:, 0] - pose[0], obstacles[:, 1] - pose[1]) <= reach]
         best, best_score = 13, -math.inf
         for action, move in enumerate(moves):
+            if action in excluded:
+                continue
             new = transition(pose, move, cfg.frame)
             if hits(new, near, diameter=cfg.diameter, length=cfg.length, thickness=cfg.thickness):
                 continue
@@ -85,3 +88,13 @@ def test_scripted_policy_with_the_policy_ab_steps():
     env = BuzzWireEnv(theta_step=math.pi / 18, amp_max=20.0)
     finished, _, n_hits = scripted_episode(env, four_left_corners())
     assert finished and n_hits == 0
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_scripted_policy_needs_no_backward_nor_diagonal_move_nor_the_no_op(name):
+    # the 11 actions left by learner.exclude_noop + exclude_backward + exclude_diagonal finish every case
+    from buzzwire.train import excluded_actions
+
+    env = BuzzWireEnv(theta_step=math.pi / 18, amp_max=20.0)
+    finished, steps, n_hits = scripted_episode(env, CASES[name], excluded=excluded_actions(True, True, True))
+    assert finished and n_hits == 0 and steps < 400

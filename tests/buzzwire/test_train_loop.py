@@ -56,3 +56,35 @@ def test_selection_score_orders_finishes_then_hits_then_return():
         return {"finished": finished, "episodes_with_hits": with_hits, "mean_return": mean_return}
     ranked = sorted([s(90, 0, 1800.0), s(91, 5, -300.0), s(90, 2, 1900.0), s(90, 0, 1700.0)], key=selection_score, reverse=True)
     assert ranked == [s(91, 5, -300.0), s(90, 0, 1800.0), s(90, 0, 1700.0), s(90, 2, 1900.0)]
+
+
+def test_exclude_backward_leaves_the_17_forward_and_sideways_moves():
+    from buzzwire.actions import action_signs
+    from buzzwire.train import BACKWARD_ACTIONS, DIAGONAL_ACTIONS, NOOP_ACTION, excluded_actions
+
+    # Table C.4: a = 9 i_w + 3 i_u + i_theta; i_u = 0 is -u
+    assert BACKWARD_ACTIONS == (0, 1, 2, 9, 10, 11, 18, 19, 20)
+    assert [a for a in range(27) if action_signs(a)[0] == -1] == list(BACKWARD_ACTIONS)
+    assert excluded_actions(True, False) == (NOOP_ACTION,) and excluded_actions(False, False) == ()
+    # combined translations: i_w and i_u both in {0, 2}
+    assert DIAGONAL_ACTIONS == (0, 1, 2, 6, 7, 8, 18, 19, 20, 24, 25, 26)
+    assert [a for a in range(27) if 0 not in action_signs(a)[:2]] == list(DIAGONAL_ACTIONS)
+    # all three: forward, sideways and turning on the spot, 11 actions
+    kept = [a for a in range(27) if a not in excluded_actions(True, True, True)]
+    assert kept == [3, 4, 5, 12, 14, 15, 16, 17, 21, 22, 23]
+    assert {action_signs(a)[:2] for a in kept} == {(0, -1), (0, 0), (1, 0), (0, 1)}
+    sc = scenario(seed=2)
+    sc = sc.model_copy(update={"learner": sc.learner.model_copy(update={"exclude_backward": True})})
+    agent = make_agent(sc, make_env(sc).config.feature_sizes)
+    assert agent.actions == [3, 4, 5, 6, 7, 8, 12, 14, 15, 16, 17, 21, 22, 23, 24, 25, 26]
+    taken = []
+    act = agent.act
+
+    def recording_act(*args):
+        action, rho = act(*args)
+        taken.append(action)
+        return action, rho
+
+    agent.act = recording_act
+    train_steps(make_env(sc), agent, sc, np.random.default_rng(2), on_interval=lambda s, e: None, log=TrainingLog())
+    assert len(taken) == 1000 and set(taken) <= set(agent.actions) and len(set(taken)) == 17  # epsilon 1 -> 0.05: all tried

@@ -57,11 +57,18 @@ def test_bad_values_are_errors_with_their_lines(tmp_path):
     text = str(error.value)
     assert "s.yaml:5:10: run.steps: Input should be greater than or equal to 1" in text
     assert "s.yaml:3:10: learner.gamma: Input should be less than or equal to 1" in text
-    assert "s.yaml:2:11: learner.tiling: Input should be 'concat', 'joint', 'joint_theta' or 'joint_pairs'" in text
+    assert "s.yaml:2:11: learner.tiling: Input should be 'concat', 'joint', 'joint_theta', 'joint_pairs', 'concat_joint_pairs' or 'singles_joint_pairs'" in text
 
 
 def test_tiling_names_are_the_tilers():
     assert set(get_args(TilingName)) == set(TILINGS)
+
+
+def test_average_horizon_needs_average_start(tmp_path):
+    with pytest.raises(ConfigError, match=r"s\.yaml:2:3: learner: .*average_horizon needs average_start"):
+        load_scenario(write(tmp_path, "learner:\n  average_horizon: 1000\n"))
+    learner = LearnerSection(average_start=0, average_horizon=1000)
+    assert (learner.average_start, learner.average_horizon) == (0, 1000)
 
 
 def test_image_observation_is_refused(tmp_path):

@@ -54,6 +54,19 @@ def test_joint_pairs_rows_cover_distinct_ranges():
     assert rows == [(4 * 10 + 2) * 12 + 5, 1200 + 42, 1300 + 4 * 12 + 5, 1420 + 2 * 12 + 5]
 
 
+def test_stacked_tilings_are_concat_then_the_grids():
+    values = (4, 2, 10, 5)
+    concat = [4, 10 + 2, 20 + 10, 42 + 5]  # the four block rows of test_concat_rows_are_one_per_block_with_offsets
+    grids = FeatureTiler.named("joint_pairs", SIZES).rows(values)
+    stacked = FeatureTiler.named("concat_joint_pairs", SIZES)
+    assert stacked.tiling_sizes == (10, 10, 22, 12, 1200, 100, 120, 120) and stacked.n_rows == 54 + 1540
+    assert stacked.rows(values) == [*concat, *(54 + r for r in grids)]
+    singles = FeatureTiler.named("singles_joint_pairs", SIZES)  # no theta: d_BD, d_AC, phi rows, then the grids
+    assert singles.tiling_sizes == (10, 10, 12, 1200, 100, 120, 120)
+    assert singles.rows(values) == [4, 10 + 2, 20 + 5, *(32 + r for r in grids)]
+    assert singles.rows((4, 2, 0, 5)) == singles.rows(values)  # theta is ignored
+
+
 def test_every_named_tiling_maps_all_values_into_distinct_rows():
     small = (2, 2, 3, 2)
     for name in TILINGS:
