@@ -10,8 +10,8 @@ env:
   theta_step: 0.17453292519943295   # pi / 18 (10 degrees)
   # obs_ele_h/w 256 and obs_pixel_size 1/8 of App. D only matter for the image variants (v0, v2)
 learner:
-  tiling: concat              # the one-hot blocks as linear features, each block with a "no crossing" value
-  alpha: 0.05                 # shared over the 4 tilings (one per block)
+  tiling: singles_joint_pairs # d_BD, d_AC, phi as linear blocks + the joint and pairwise grids; no theta
+  alpha: 0.05                 # shared over the 7 tilings
   alpha_end: 0.005
   alpha_decay_steps: 450000
   eta: 0.0
@@ -22,10 +22,13 @@ learner:
   epsilon_decay_steps: 20000
   target_epsilon: 0.0         # greedy target: Greedy-GQ(lambda)
   exclude_noop: true          # action 13 (0, 0, 0) is never taken
+  exclude_backward: true      # nor the 9 moves with -u
+  exclude_diagonal: true      # nor the combined u + w moves: 11 actions left (forward, sideways, turning)
+  average_start: 250000       # validate, select and save the mean of theta over steps 250 000 ... (Polyak)
 run:
   steps: 500000
   seed: 0
-  validation_interval: 25000
+  validation_interval: 50000   # 10 validation points (each: 100 validation + 100 selection episodes)
   validation_episodes: 100
   keep_best: true             # keep the weights that did best on 100 separate selection wires
   selection_episodes: 100
