@@ -54,12 +54,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from formation.yamlconfig import ConfigError
     from formation.jit import announce_compilation
 
-    announce_compilation()
-
     try:
         if args.resume:
             if args.scenario or args.seed is not None or args.out:
                 raise UserError("--resume takes the scenario, seed and folder from RUN_DIR; drop SCENARIO/--seed/--out")
+            announce_compilation()
             trainer = Trainer.resume(args.resume, spawn=args.spawn, connect=args.connect)
             if args.steps is not None and args.steps < trainer.step_count:
                 raise UserError(f"--steps {args.steps} is below the checkpoint's step {trainer.step_count} in {args.resume}")
@@ -77,6 +76,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 raise UserError(f"{out}: exists and is not a folder; choose another --out")
             if (out / "metrics.json").exists() or (out / "checkpoint").exists():
                 raise UserError(f"{out} already holds a run; choose another --out or continue it with --resume {out}")
+            announce_compilation()
             trainer = Trainer(scenario, out, spawn=args.spawn, connect=args.connect)
             try:
                 trainer.start()

@@ -50,7 +50,8 @@ def uncached() -> list[str]:
     """Imported kernels that have no compiled cache on disk yet (empty when not `ENABLED`).
 
     Looks for numba's index file `__pycache__/<module>.<name>-<line>.py<ver>.nbi` beside each
-    kernel's source (numba's layout for `cache=True`).
+    kernel's source (numba's layout for `cache=True`). With `NUMBA_CACHE_DIR` set, numba caches
+    elsewhere and every kernel looks uncached here (the announcement then always shows).
     """
     if not ENABLED:
         return []
@@ -66,10 +67,11 @@ def uncached() -> list[str]:
 
 
 def announce_compilation(stream: TextIO | None = None) -> None:
-    """Say so on `stream` (stderr) when kernels will be compiled first: it takes a while once."""
+    """Say so on `stream` (stdout: progress, not an error) when kernels will be compiled first,
+    which takes a while once. Commands call it after their inputs are checked."""
     if uncached():
         print("compiling the simulation kernels with numba (once after an install or an upgrade; "
-              "up to a minute, cached afterwards) ...", file=stream or sys.stderr, flush=True)
+              "up to a minute, cached afterwards) ...", file=stream or sys.stdout, flush=True)
 
 
 def interpreted(function: Callable) -> Callable:

@@ -52,13 +52,13 @@ def test_uncached_names_kernels_without_a_cache_index_and_announce_says_so(tmp_p
         jit.ENABLED = True
         assert jit.uncached() == ["demo_kernels.add"]
         jit.announce_compilation()
-        assert "compiling the simulation kernels" in capsys.readouterr().err
+        assert "compiling the simulation kernels" in capsys.readouterr().out
         version = f"py{sys.version_info.major}{sys.version_info.minor}"
         (tmp_path / "__pycache__").mkdir()
         (tmp_path / "__pycache__" / f"demo_kernels.add-1.{version}.nbi").write_bytes(b"")
         assert jit.uncached() == []
         jit.announce_compilation()
-        assert capsys.readouterr().err == ""
+        assert capsys.readouterr().out == ""
         jit.ENABLED = False
         jit._KERNELS[:] = [add]
         (tmp_path / "__pycache__" / f"demo_kernels.add-1.{version}.nbi").unlink()
