@@ -16,7 +16,6 @@ from buzzwire.config import BuzzWireConfig
 from buzzwire.features import LoopFeatures, encode, loop_features
 from buzzwire import kernels
 from buzzwire.geometry import goal_index, loop_corners
-from buzzwire.kernels import hits_corner
 from buzzwire.neighbours import NeighbourGrid, Neighbourhood
 from buzzwire.wires import WIRES, end_walls, sample_wire, validation_wires
 
@@ -280,7 +279,7 @@ class BuzzWireEnv(gym.Env):
         _, u, w = self._local(pose) if local is None else local
         if not u.size:
             return False
-        return bool(hits_corner(u, w, self.config.diameter, self.config.length, self._r2))  # corner_distance_sq <= r2
+        return bool(kernels.hits_corner(u, w, self.config.diameter, self.config.length, self._r2))  # corner_distance_sq <= r2
 
     def _observe(
         self, pose: Pose, local: tuple[Neighbourhood, np.ndarray, np.ndarray] | None = None
@@ -294,11 +293,11 @@ class BuzzWireEnv(gym.Env):
         index, linked = near.wire_index, near.linked
         if index.size:
             u, w = u[: near.n_wire], w[: near.n_wire]
-            r2, nearest = kernels.squared_norms(u, w, near.n_wire)
+            r2, nearest = kernels.squared_norms(u, w)
         if not index.size or r2[nearest] >= self._grid.radius**2:
             index, linked = self._wire_index, self._wire_linked
             u, w = kernels.to_loop_frame(self._wire[:, 0], self._wire[:, 1], pose[0], pose[1], pose[2])
-            r2, nearest = kernels.squared_norms(u, w, len(u))
+            r2, nearest = kernels.squared_norms(u, w)
         progress = int(index[nearest])
         cfg = self.config
         features = loop_features(

@@ -80,11 +80,11 @@ def to_loop_frame(xs, ys, x, y, theta):
 
 
 @kernel
-def squared_norms(u, w, n):
-    """(u**2 + w**2 of the first n points, index of the smallest: first of equal ones)."""
-    r2 = np.empty(n)
+def squared_norms(u, w):
+    """(u**2 + w**2 of every point, index of the smallest: first of equal ones)."""
+    r2 = np.empty(u.shape[0])
     nearest = 0
-    for k in range(n):
+    for k in range(u.shape[0]):
         r2[k] = u[k] * u[k] + w[k] * w[k]
         if r2[k] < r2[nearest]:
             nearest = k

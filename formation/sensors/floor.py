@@ -24,7 +24,6 @@ import math
 import numpy as np
 
 from formation.jit import kernel
-
 from formation.physics.epuck import FLOOR_SENSOR_FORWARD_M, FLOOR_SENSOR_LATERAL_M
 from formation.physics.track import Track
 

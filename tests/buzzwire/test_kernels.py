@@ -53,7 +53,7 @@ def test_loop_frame_norms_and_hits_kernels_equal_numpy():
     for pose, points, u, w, _, _ in _pieces(300, seed=2):
         got_u, got_w = kernels.to_loop_frame(points[:, 0], points[:, 1], *pose)
         assert np.array_equal(got_u, u) and np.array_equal(got_w, w)
-        r2, nearest = kernels.squared_norms(u, w, len(u))
+        r2, nearest = kernels.squared_norms(u, w)
         assert np.array_equal(r2, u * u + w * w) and nearest == int((u * u + w * w).argmin())
         for limit in (0.25, 4.0):
             want = bool(corner_distance_sq(u, w, 10.0, 10.0).min() <= limit)
