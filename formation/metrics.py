@@ -158,6 +158,18 @@ class MetricsTracker:
             if first_turn:
                 self._last_turn = np.empty_like(self._last_heading)
             _heading_step(headings, self._last_heading, self._last_turn, self.heading_jerk, first_turn)
+        self.advance()
+
+    def record_buffers(self) -> tuple[np.ndarray, ...] | None:
+        """The arrays `record_row` writes (chunk rows, counters, heading memory), or None while
+        `record` still has to set up the heading memory (the first two steps)."""
+        if self._last_turn is None:
+            return None
+        return (self.state, self.true_state, self.in_band, self.reward, self.abs_distance, self.abs_angle,
+                self.losses, self.collisions, self._last_heading, self._last_turn, self.heading_jerk)
+
+    def advance(self) -> None:
+        """Close a row that `record_row` wrote (what `record` does after writing it)."""
         self.row += 1
         self.steps += 1
         if self.row == self.chunk:
@@ -308,3 +320,21 @@ def _heading_step(headings, last_heading, last_turn, heading_jerk, first_turn):
             heading_jerk[i] += abs(turn - last_turn[i])
         last_turn[i] = turn
         last_heading[i] = headings[i]
+
+
+@kernel
+def record_row(row, state, true_state, in_band, reward, truth, declared_lost, collided, poses,
+               state_buf, true_buf, band_buf, reward_buf, distance_buf, angle_buf, losses, collisions,
+               last_heading, last_turn, heading_jerk):
+    """`MetricsTracker.record` of one step after its first two (the heading memory exists), from the
+    env's arrays: |truth| columns are the absolute errors, poses[:, 2] the headings."""
+    for f in range(state.shape[0]):
+        state_buf[row, f] = state[f]
+        true_buf[row, f] = true_state[f]
+        band_buf[row, f] = in_band[f]
+        reward_buf[row, f] = reward[f]
+        distance_buf[row, f] = abs(truth[f, 0])
+        angle_buf[row, f] = abs(truth[f, 1])
+        losses[f] += declared_lost[f]
+        collisions[f] += collided[f]
+    _heading_step(poses[:, 2], last_heading, last_turn, heading_jerk, False)

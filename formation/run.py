@@ -28,6 +28,7 @@ import yaml
 
 from formation import atomic
 from formation.env import FormationEnv
+from formation.fused import FusedLoop
 from formation.physics import epuck
 from formation.learners import AgentConfig, GQAgent
 from formation.metrics import MetricsTracker
@@ -96,10 +97,11 @@ class Trainer:
     def train(self, steps: int | None = None, *, progress: bool = True, fast: bool = True, finish: bool = True) -> dict:
         """Run until `steps` total env steps (default: the scenario's); returns metrics.json content.
 
-        `fast` (default) steps the env through its array path `env.step_arrays` and the agents
-        through `act_index` / `learn_index`; `fast=False` goes through the PettingZoo
-        `env.step(actions_dict)` and `GQAgent.act` / `learn`. Both give identical runs
-        (tests/perf/test_fast_paths.py). `finish=False` skips writing the run outputs at the end
+        `fast` (default) steps through the compiled `formation.fused.FusedLoop` when the scenario
+        allows it (`FusedLoop.unsupported`), else the env's array path `env.step_arrays` and the
+        agents' `act_index` / `learn_index`; `fast=False` goes through the PettingZoo
+        `env.step(actions_dict)` and `GQAgent.act` / `learn`. All give identical runs
+        (tests/perf/test_fast_paths.py, tests/perf/test_fused.py). `finish=False` skips writing the run outputs at the end
         (weights, metrics.json, figures) and returns {}: for benchmarks and tests that continue.
         """
         total = self.scenario.run.steps if steps is None else steps
@@ -113,31 +115,35 @@ class Trainer:
         pairs = list(enumerate(agents))
         started = time.perf_counter() - self.wall_time_s
         self._set_epsilon(self.step_count)
+        fused = self._fused(actions_norm) if fast else None
         try:
             with interrupted:
                 while self.step_count < total:
-                    states = self.state_index
-                    if fast:
-                        for i, agent in pairs:
-                            chosen[i] = agent.act_index(states[i], rng)
-                        env.step_arrays(actions_norm[chosen])
-                        ends = env.episode_end.tolist()
-                        rewards = env.reward.tolist()
-                        next_states = env.state_index
-                        for i, agent in pairs:
-                            agent.learn_index(states[i], chosen[i], rewards[i], next_states[i], ends[i])
+                    if fused is not None:
+                        fused.step()
                     else:
-                        for i, agent in pairs:
-                            chosen[i] = agent.act(int(states[i]), rng)
-                        env.step({agent_id: actions_norm[chosen[i]] for i, agent_id in enumerate(ids)})
-                        next_states = env.state_index
-                        for i, agent in pairs:
-                            agent.learn(int(states[i]), chosen[i], float(env.reward[i]), int(next_states[i]), terminal=bool(env.episode_end[i]))
-                    self.state_index = next_states
-                    abs_truth = np.abs(env.true_errors)
-                    metrics.record(states, self.true_index, env.in_band, env.reward, abs_truth[:, 0],
-                                   abs_truth[:, 1], env.declared_lost, env.collided, env.poses[:, 2])
-                    self.true_index = env.true_index
+                        states = self.state_index
+                        if fast:
+                            for i, agent in pairs:
+                                chosen[i] = agent.act_index(states[i], rng)
+                            env.step_arrays(actions_norm[chosen])
+                            ends = env.episode_end.tolist()
+                            rewards = env.reward.tolist()
+                            next_states = env.state_index
+                            for i, agent in pairs:
+                                agent.learn_index(states[i], chosen[i], rewards[i], next_states[i], ends[i])
+                        else:
+                            for i, agent in pairs:
+                                chosen[i] = agent.act(int(states[i]), rng)
+                            env.step({agent_id: actions_norm[chosen[i]] for i, agent_id in enumerate(ids)})
+                            next_states = env.state_index
+                            for i, agent in pairs:
+                                agent.learn(int(states[i]), chosen[i], float(env.reward[i]), int(next_states[i]), terminal=bool(env.episode_end[i]))
+                        self.state_index = next_states
+                        abs_truth = np.abs(env.true_errors)
+                        metrics.record(states, self.true_index, env.in_band, env.reward, abs_truth[:, 0],
+                                       abs_truth[:, 1], env.declared_lost, env.collided, env.poses[:, 2])
+                        self.true_index = env.true_index
                     self.step_count += 1
                     step = self.step_count
                     if self.recorder is not None and step % run.record_interval == 0:
@@ -146,12 +152,18 @@ class Trainer:
                         bar.update(step, metrics.live_share_3x3())
                     if run.checkpoint_interval and step % run.checkpoint_interval == 0 and step < total:
                         self.wall_time_s = time.perf_counter() - started
+                        if fused is not None:
+                            fused.sync()
                         self.checkpoint()
+                        if fused is not None:  # the reload replaced the world and the learners' arrays
+                            fused = self._fused(actions_norm)
                     if interrupted.flag and step % run.log_interval == 0:
                         break  # Ctrl-C: stop at the next chunk boundary (metrics checkpoint there)
                     if step % run.log_interval == 0:
                         self._set_epsilon(step)
         finally:
+            if fused is not None:
+                fused.sync()
             bar.close()
         self.wall_time_s = time.perf_counter() - started
         if interrupted.flag and self.step_count < total:
@@ -160,6 +172,10 @@ class Trainer:
                   f"`formation run --resume {self.out_dir}`")
             return {}
         return self.finish() if finish else {}
+
+    def _fused(self, actions_norm: np.ndarray) -> FusedLoop | None:
+        """The compiled step for this trainer, or None when the scenario needs the modular one."""
+        return FusedLoop(self, actions_norm) if FusedLoop.unsupported(self) is None else None
 
     def _set_epsilon(self, step: int) -> None:
         """Apply the scenario's epsilon schedule (constant by default) to every agent."""

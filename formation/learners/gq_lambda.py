@@ -141,6 +141,21 @@ class GQLambda:
         """(θ, w, e, order, n_active): the arrays `formation.learners.kernels` update in place."""
         return self._theta, self._w, self._e, self._order, self._n_active
 
+    def move_into(self, theta: NDArray, w: NDArray, e: NDArray, order: NDArray, n_active: NDArray) -> None:
+        """Copy (θ, w, e, order, n_active) into the given arrays and keep using those from now on.
+
+        For a loop that updates several learners with one kernel call over stacked storage
+        (`formation.fused`): pass rows of 2-D arrays. Assigning `theta`, `w` or `set_traces`
+        later gives the learner private arrays again.
+        """
+        for target, source, dtype in ((theta, self._theta, np.float64), (w, self._w, np.float64),
+                                      (e, self._e, np.float64), (order, self._order, np.int64),
+                                      (n_active, self._n_active, np.int64)):
+            if target.shape != source.shape or target.dtype != dtype or not target.flags.c_contiguous:
+                raise ValueError(f"move_into needs C-contiguous {dtype.__name__} arrays of shape {source.shape}")
+            target[...] = source
+        self._theta, self._w, self._e, self._order, self._n_active = theta, w, e, order, n_active
+
     def reset_traces(self) -> None:
         """e ← 0 (episode start)."""
         clear_traces(self._e, self._order, self._n_active)

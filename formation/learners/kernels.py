@@ -199,3 +199,36 @@ def learn_one_hot(theta, w, e, order, n_active, s, action, reward, next_state, t
     if terminal:
         clear_traces(e, order, n_active)
     return delta
+
+
+@kernel
+def act_all(theta, states, n_actions, epsilon, uniforms, position, ties, out):
+    """`GQAgent.act_index` for several agents in order: row i of `theta` is agent i's θ, `states[i]`
+    its state; the uniform draws are taken from `uniforms[position[0]:]` in the order `act_index`
+    draws them from its generator, and `position[0]` is advanced past them. Actions into `out`."""
+    p = position[0]
+    for i in range(states.shape[0]):
+        action = act_first(theta[i], states[i], n_actions, epsilon, uniforms[p], ties)
+        p += 1
+        if action < 0:
+            choices = n_actions if action == EXPLORE else -action - 1
+            pick = min(int(uniforms[p] * choices), choices - 1)
+            p += 1
+            action = pick if action == EXPLORE else ties[pick]
+        out[i] = action
+    position[0] = p
+
+
+@kernel
+def learn_all(theta, w, e, order, n_active, states, actions, rewards, next_states, terminal,
+              n_actions, alpha, eta, lam, gamma, epsilon, target_epsilon, threshold, ties):
+    """`GQAgent.learn_index` for several agents in order (row i of each array is agent i's).
+    Returns -1, or the first agent whose action had behaviour probability 0 (the caller raises;
+    the agents before it have learned)."""
+    for i in range(states.shape[0]):
+        delta = learn_one_hot(theta[i], w[i], e[i], order[i], n_active[i], states[i], actions[i], rewards[i],
+                              next_states[i], terminal[i], n_actions, alpha, eta, lam, gamma, epsilon,
+                              target_epsilon, threshold, ties)
+        if delta != delta:
+            return i
+    return -1

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from formation.jit import kernel
 from formation.physics.epuck import AXLE_M, FLOOR_SENSOR_FORWARD_M, FLOOR_SENSOR_LATERAL_M, MAX_WHEEL_SPEED_M_S
 
 
@@ -83,6 +84,7 @@ class Leader:
         self._kick = cfg.speed_std_m_s * math.sqrt(1.0 - self._decay**2)
         self.speed_m_s = cfg.mean_speed_m_s
         self._last_side = 1.0
+        self._constants = self._pack()
 
     def reset(self, rng: np.random.Generator) -> None:
         """Draw the initial speed uniformly within the bounds; forget the last seen side."""
@@ -101,22 +103,55 @@ class Leader:
 
     def command(self, readings: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
         """Wheel speeds (v_left, v_right) in m/s for the next period from the 3 floor readings."""
-        cfg = self.config
-        mean = cfg.mean_speed_m_s
-        speed = mean + (self.speed_m_s - mean) * self._decay + self._kick * float(rng.standard_normal())
-        self.speed_m_s = speed = min(max(speed, cfg.min_speed_m_s), cfg.max_speed_m_s)
         left, centre, right = readings.tolist() if isinstance(readings, np.ndarray) else map(float, readings)
-        if left + centre + right < cfg.lost_threshold:
-            omega = self._last_side * cfg.lost_turn_rate_rad_s
-        else:
-            y_line = line_position((left, centre, right), cfg.sensor_spacing_m)
-            if y_line != 0.0:
-                self._last_side = math.copysign(1.0, y_line)
-            omega = speed * 2.0 * y_line / (cfg.lookahead_m**2 + y_line**2)
-        half = omega * cfg.axle_m / 2.0
-        v_left, v_right = speed - half, speed + half
-        peak = max(abs(v_left), abs(v_right))
-        if peak > cfg.max_wheel_speed_m_s:
-            scale = cfg.max_wheel_speed_m_s / peak
-            v_left, v_right = v_left * scale, v_right * scale
+        v_left, v_right, self.speed_m_s, self._last_side = leader_wheels(
+            self.speed_m_s, self._last_side, left, centre, right, float(rng.standard_normal()), self.constants
+        )
         return v_left, v_right
+
+    @property
+    def constants(self) -> np.ndarray:
+        """The parameters `leader_wheels` takes, packed in its order (read-only)."""
+        return self._constants
+
+    def _pack(self) -> np.ndarray:
+        cfg = self.config
+        packed = np.array([
+            cfg.mean_speed_m_s, self._decay, self._kick, cfg.min_speed_m_s, cfg.max_speed_m_s, cfg.lost_threshold,
+            cfg.lost_turn_rate_rad_s, cfg.sensor_spacing_m, cfg.lookahead_m**2, cfg.axle_m, cfg.max_wheel_speed_m_s,
+            2.0,
+        ])
+        packed.flags.writeable = False
+        return packed
+
+
+@kernel
+def leader_wheels(speed, last_side, left, centre, right, normal, constants):
+    """One `Leader.command` given its standard normal draw: returns (v_left, v_right, the new
+    speed, the new last-seen side). `constants` = `Leader.constants`: mean speed, decay, kick,
+    min and max speed, lost threshold, lost turn rate, sensor spacing, look-ahead squared, axle,
+    wheel limit, 2.0.
+
+    The square of y_line is `math.pow(y_line, 2.0)` with the 2.0 read from `constants`, so the
+    compiler cannot turn it into y_line * y_line: this was CPython's `y_line**2`, which is libm's
+    pow, and pow(y, 2) differs from y * y in the last bit for about 1 in 1000 values; the leader's
+    path (and every number measured with it) stays the same.
+    """
+    mean, decay, kick = constants[0], constants[1], constants[2]
+    speed = mean + (speed - mean) * decay + kick * normal
+    speed = min(max(speed, constants[3]), constants[4])
+    total = left + centre + right
+    if total < constants[5]:
+        omega = last_side * constants[6]
+    else:
+        y_line = constants[7] * (left - right) / total if total > 0 else 0.0  # `line_position`
+        if y_line != 0.0:
+            last_side = math.copysign(1.0, y_line)
+        omega = speed * 2.0 * y_line / (constants[8] + math.pow(y_line, constants[11]))
+    half = omega * constants[9] / 2.0
+    v_left, v_right = speed - half, speed + half
+    peak = max(abs(v_left), abs(v_right))
+    if peak > constants[10]:
+        scale = constants[10] / peak
+        v_left, v_right = v_left * scale, v_right * scale
+    return v_left, v_right, speed, last_side

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from formation.jit import kernel
 from formation.physics.kinematics import wrap_angle
 
 
@@ -85,6 +86,13 @@ class Circle(Track):
 
     def lateral_offset(self, points: np.ndarray) -> np.ndarray:
         return self.radius - np.hypot(points[..., 0] - self.centre[0], points[..., 1] - self.centre[1])
+
+
+@kernel
+def circle_offsets_into(points, radius, centre_x, centre_y, out):
+    """`Circle.lateral_offset` of (M, 2) points into `out` (M,), as a compiled loop."""
+    for i in range(points.shape[0]):
+        out[i] = radius - math.hypot(points[i, 0] - centre_x, points[i, 1] - centre_y)
 
 
 _ELLIPSE_TABLE_SIZE = 4096

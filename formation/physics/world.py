@@ -190,7 +190,7 @@ class World:
         self._zero = np.zeros(n, dtype=bool)
         self._scalar = n <= SCALAR_PATH_MAX_ROBOTS
         self._half_turn_per_m_s = half
-        self._commands = [(0.0, 0.0, 0.0, 0.0, 0.0)] * n
+        self._commands = np.zeros((n, 5))  # scalar path: left, right, half turn, chord speed, omega
         self._no_wall = np.zeros(n, dtype=bool)
         self._no_wall.flags.writeable = False
         self._no_contacts = Contacts(pairs=(), wall=self._no_wall)
@@ -238,6 +238,7 @@ class World:
         )
         self._robot_rows = _as_index(robot_rows)
         self._robot_row_array = np.asarray(robot_rows, dtype=np.int64)
+        self._control_row_array = np.asarray(control_rows, dtype=np.int64)
         self._control_rows = _as_index(control_rows)
         self._read_stride, self._angle_col, self._pos_col, self._vel_col = _read_layout()
         self._flat_angle = _flat_index(self._robot_rows, self._read_stride, self._angle_col)
@@ -262,7 +263,7 @@ class World:
         """Command (N, 2) wheel speeds (left, right) in m/s, clipped to +- max; held from the next step on."""
         limit = self.config.max_wheel_speed_m_s
         if self._scalar:
-            self._set_wheel_speeds_scalar(np.asarray(speeds, dtype=np.float64).tolist(), limit)
+            self._set_wheel_speeds_scalar(np.asarray(speeds, dtype=np.float64), limit)
             return
         wheels = self._wheels
         np.minimum(speeds, limit, out=wheels)
@@ -277,34 +278,9 @@ class World:
         np.divide(np.sin(half_turn), half_turn, out=chord, where=np.not_equal(half_turn, 0.0, out=self._zero))
         chord *= twist[:, 0]
 
-    def _set_wheel_speeds_scalar(self, speeds: list[list[float]], limit: float) -> None:
-        """`set_wheel_speeds` in plain Python floats: faster than numpy for a few robots."""
-        to_half_turn = self._half_turn_per_m_s
-        to_omega = 2.0 / self.config.control_period_s
-        commands = []
-        for left, right in speeds:
-            left = -limit if left < -limit else (limit if left > limit else left)
-            right = -limit if right < -limit else (limit if right > limit else right)
-            half_turn = (right - left) * to_half_turn
-            v = 0.5 * (left + right)
-            chord = v * math.sin(half_turn) / half_turn if half_turn != 0.0 else v
-            commands.append((left, right, half_turn, chord, half_turn * to_omega))
-        self._commands = commands
-
-    def _scalar_targets(self, interleaved: bool) -> list:
-        """Command velocities in plain Python: rows (vx, vy, omega), or with ``interleaved`` one flat
-        list with each robot's values twice (its body row, then its control body row)."""
-        headings = self._flat_state[self._flat_angle].tolist()
-        out: list = []
-        for heading, (_, _, half_turn, chord, omega) in zip(headings, self._commands):
-            mid = heading + half_turn
-            vx = chord * math.cos(mid)
-            vy = chord * math.sin(mid)
-            if interleaved:
-                out += (vx, vy, omega, vx, vy, omega)
-            else:
-                out.append((vx, vy, omega))
-        return out
+    def _set_wheel_speeds_scalar(self, speeds: np.ndarray, limit: float) -> None:
+        """`set_wheel_speeds` for a few robots: one compiled loop (numpy's per-call cost dominates)."""
+        _scalar_commands_into(speeds, limit, self._half_turn_per_m_s, 2.0 / self.config.control_period_s, self._commands)
 
     def _vectorised_targets(self) -> None:
         """Command velocities (vx, vy, omega) of all robots into the target array, in numpy."""
@@ -332,13 +308,12 @@ class World:
         """Advance one control period with the commanded wheel speeds; return its contacts."""
         recorder = self._recorder
         free = recorder.n_touching == 0
-        if self._scalar and free and self._interleaved:
-            self._write.reshape(-1)[: 6 * self._n] = self._scalar_targets(interleaved=True)
+        if self._scalar:
+            _scalar_targets_into(self._commands, self._flat_state, self._robot_row_array, self._control_row_array,
+                                 self._read_stride, self._angle_col, self._vel_col, recorder.touch_count, free,
+                                 self._write)
         else:
-            if self._scalar:
-                self._target[...] = self._scalar_targets(interleaved=False)
-            else:
-                self._vectorised_targets()
+            self._vectorised_targets()
             self._write_targets(free)
         batch.set_space_bodies(self._space, _WRITE_FIELDS, self._write_buffer)
         recorder.start_period()
@@ -373,6 +348,10 @@ class World:
         _poses_into(self._state, self._robot_row_array, self._pos_col, self._angle_col, out)
         return out
 
+    def poses_into(self, out: np.ndarray) -> None:
+        """`poses` into an existing (N, 3) float64 array (no allocation)."""
+        _poses_into(self._state, self._robot_row_array, self._pos_col, self._angle_col, out)
+
     def velocities(self) -> np.ndarray:
         """New (N, 3) array of body velocities (vx, vy, omega) in the world frame."""
         return self._state[self._robot_rows, self._vel_col : self._vel_col + 3].copy()
@@ -386,7 +365,7 @@ class World:
     def wheel_speeds(self) -> np.ndarray:
         """Copy of the clipped (N, 2) wheel speed command."""
         if self._scalar:
-            return np.array([command[:2] for command in self._commands], dtype=np.float64).reshape(self._n, 2)
+            return self._commands[:, :2].copy()
         return self._wheels.copy()
 
     @property
@@ -433,6 +412,41 @@ def _poses_into(state, rows, pos_col, angle_col, out):
         out[i, 0] = state[r, pos_col]
         out[i, 1] = state[r, pos_col + 1]
         out[i, 2] = math.pi - (math.pi - state[r, angle_col]) % two_pi
+
+
+@kernel
+def _scalar_commands_into(speeds, limit, to_half_turn, to_omega, commands):
+    """Per robot, from (left, right) wheel speeds: clipped left, right, half the period's turn
+    omega T / 2, the chord speed v sin(omega T / 2) / (omega T / 2) (v when straight), omega."""
+    for i in range(speeds.shape[0]):
+        left, right = speeds[i, 0], speeds[i, 1]
+        left = -limit if left < -limit else (limit if left > limit else left)
+        right = -limit if right < -limit else (limit if right > limit else right)
+        half_turn = (right - left) * to_half_turn
+        v = 0.5 * (left + right)
+        chord = v * math.sin(half_turn) / half_turn if half_turn != 0.0 else v
+        commands[i, 0], commands[i, 1], commands[i, 2] = left, right, half_turn
+        commands[i, 3], commands[i, 4] = chord, half_turn * to_omega
+
+
+@kernel
+def _scalar_targets_into(commands, flat_state, robot_rows, control_rows, stride, angle_col, vel_col, touch_count,
+                         free, write):
+    """Command velocities (vx, vy, omega) along the mid-period heading into the write records of
+    each robot's control body, and of the robot itself unless it touches something (then it keeps
+    the velocity last read)."""
+    for i in range(commands.shape[0]):
+        robot = robot_rows[i]
+        mid = flat_state[robot * stride + angle_col] + commands[i, 2]
+        vx = commands[i, 3] * math.cos(mid)
+        vy = commands[i, 3] * math.sin(mid)
+        control = control_rows[i]
+        write[control, 0], write[control, 1], write[control, 2] = vx, vy, commands[i, 4]
+        if free or touch_count[i] == 0:
+            write[robot, 0], write[robot, 1], write[robot, 2] = vx, vy, commands[i, 4]
+        else:
+            for k in range(3):
+                write[robot, k] = flat_state[robot * stride + vel_col + k]
 
 
 def _as_index(rows: list[int]) -> slice | np.ndarray:
