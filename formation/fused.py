@@ -15,10 +15,9 @@ Every number is the one the modular path computes: the kernels are the ones the 
 the agents and the metrics call themselves (tests/perf/test_fused.py runs both paths side by side
 and compares θ, traces, poses, metrics and checkpoints bit for bit).
 
-Random numbers: the leader's normal is drawn from the env's generator every step, as
-`Leader.command` does; the trainer's uniforms are drawn ahead in blocks (`UniformBlock`) and
-`sync` puts the generator back where one `rng.random()` per use would have left it, before
-anything else sees it (checkpoints, the end of `train`).
+Random numbers: the trainer's uniforms (ε-greedy) and the env's normals (the leader's speed)
+are drawn ahead in blocks (`DrawBlock`), and `sync` puts both generators where one scalar draw
+per use would have left them, before anything else sees them (checkpoints, the end of `train`).
 
 While a `FusedLoop` runs, the env's per-step arrays (`reward`, `poses`, `readings`, ...) are
 updated in place instead of being replaced every step, and `env.state_index` / `true_index` (lists)
@@ -33,36 +32,39 @@ import numpy as np
 
 from formation.env_kernels import follower_states_into, step_outcome_into
 from formation.jit import kernel
-from formation.learners.kernels import act_all, learn_all
+from formation.learners.kernels import act_all, learn_all, scratch_floats, scratch_ints
 from formation.metrics import record_row
+from formation.physics.world import _poses_into
 from formation.physics.epuck import FLOOR_SENSOR_FORWARD_M, FLOOR_SENSOR_LATERAL_M, MAX_WHEEL_SPEED_M_S
 from formation.physics.leader import leader_wheels
 from formation.physics.track import Circle, circle_offsets_into
 from formation.sensors.floor import DEFAULT_SPOT_SCALE_M, _points_into, _profile_into
 from formation.sensors.kernels import absolute_errors_into, estimate_into, scan_into
 
-UNIFORM_BLOCK = 4096
-"""Uniforms drawn ahead per block."""
+DRAW_BLOCK = 4096
+"""Random draws taken ahead per block."""
 
 
-class UniformBlock:
-    """Uniform draws of a PCG64 generator taken ahead in blocks; `values[position[0]]` is the next.
+class DrawBlock:
+    """Draws of one generator method (`random`, `standard_normal`) taken ahead in blocks:
+    `values[position[0]]` is the next one a kernel may use.
 
-    `sync` sets the generator to the state it would have after one `rng.random()` per value used
-    (PCG64 makes one 64-bit draw per double, and `advance` skips draws exactly).
+    `sync` sets the generator to the state it would have after one scalar call per value used:
+    it goes back to the state before the block and draws that many values again (numpy's
+    generators give an array draw the same values, and leave the same state, as that many
+    scalar draws; tests/perf/test_fused.py checks it).
     """
 
-    def __init__(self, rng: np.random.Generator, size: int = UNIFORM_BLOCK) -> None:
-        if not isinstance(rng.bit_generator, np.random.PCG64):
-            raise ValueError(f"UniformBlock needs a PCG64 generator, got {type(rng.bit_generator).__name__}")
+    def __init__(self, rng: np.random.Generator, method: str, size: int = DRAW_BLOCK) -> None:
         self.rng = rng
+        self.method = getattr(rng, method)
         self.size = size
         self.position = np.zeros(1, np.int64)
         self._fill()
 
     def _fill(self) -> None:
         self._start = self.rng.bit_generator.state
-        self.values = self.rng.random(self.size)
+        self.values = self.method(self.size)
         self.position[0] = 0
 
     def reserve(self, n: int) -> None:
@@ -73,9 +75,9 @@ class UniformBlock:
 
     def sync(self) -> None:
         """Put the generator just after the values used so far (idempotent)."""
-        generator = self.rng.bit_generator
-        generator.state = self._start
-        generator.advance(int(self.position[0]))
+        self.rng.bit_generator.state = self._start
+        if self.position[0]:
+            self.method(int(self.position[0]))
 
 
 class FusedLoop:
@@ -107,8 +109,6 @@ class FusedLoop:
                     and agent.learner.trace_threshold == first.learner.trace_threshold)
             if not same:
                 return "the agents differ in their settings"
-        if not isinstance(trainer.rng.bit_generator, np.random.PCG64):
-            return "the trainer's generator is not PCG64"
         return None
 
     def __init__(self, trainer, actions_norm: np.ndarray) -> None:
@@ -125,10 +125,13 @@ class FusedLoop:
         for i, agent in enumerate(agents):
             agent.learner.move_into(self.theta[i], self.w[i], self.e[i], self.order[i], self.n_active[i])
         self.n_actions = agents[0].n_actions
-        self.ties = np.empty(self.n_actions, np.int64)
+        self.ties, self.values = scratch_ints(self.n_actions), scratch_floats(self.n_actions)
         self.actions_norm = np.ascontiguousarray(actions_norm, dtype=np.float64)
         self.chosen = np.zeros(n, np.int64)
-        self.uniforms = UniformBlock(trainer.rng)
+        self.uniforms = DrawBlock(trainer.rng, "random")
+        self.normals = DrawBlock(env._rng, "standard_normal")
+        self._draws_per_step = 2 * n  # at most two uniforms per agent and step
+        self.learner = agents[0].learner  # alpha, eta, threshold (the same for all: `unsupported`)
         # the leader and its floor sensors
         leader = env.leader
         self.leader_state = np.array([leader.speed_m_s, leader._last_side])
@@ -137,7 +140,7 @@ class FusedLoop:
         self.floor = np.array([track.radius, track.centre[0], track.centre[1], FLOOR_SENSOR_FORWARD_M,
                                env._line_width, DEFAULT_SPOT_SCALE_M])
         self.lateral = np.array(FLOOR_SENSOR_LATERAL_M, dtype=np.float64)
-        self.floor_scratch = np.empty((3, 2)), np.empty(3), np.empty(3)
+        self.floor_scratch = np.empty((3, 4))  # per floor sensor: x, y, lateral offset, reading
         self.commands = np.zeros((n + 1, 2))
         # the env's per-step arrays, owned here and updated in place
         self.poses = np.array(env.poses, dtype=np.float64)
@@ -154,6 +157,11 @@ class FusedLoop:
         self.collided = np.array(env.collided, bool)
         self.reward = np.array(env.reward, dtype=np.float64)
         self._bind_env()
+        metrics = trainer.metrics
+        # stand-ins for the metrics buffers while `MetricsTracker.record` still runs (first two steps)
+        self._no_buffers = (metrics.state[:1], metrics.true_state[:1], metrics.in_band[:1], metrics.reward[:1],
+                            metrics.abs_distance[:1], metrics.abs_angle[:1], np.zeros_like(metrics.losses),
+                            np.zeros_like(metrics.collisions), np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1))
         kernels = env._kernels
         inner0, inner1, n1 = env._grid
         w = env.scenario.reward
@@ -176,52 +184,65 @@ class FusedLoop:
 
     def step(self) -> None:
         """One env step with learning and the metrics row (what `Trainer.train`'s fast path does)."""
-        env, world, config = self.env, self.env.world, self.agents[0].config
-        uniforms = self.uniforms
-        uniforms.reserve(2 * self.chosen.shape[0])
-        points, offsets, floor_readings = self.floor_scratch
+        env, world, config, learner = self.env, self.env.world, self.agents[0].config, self.learner
+        uniforms, normals = self.uniforms, self.normals
+        if uniforms.position[0] > uniforms.size - self._draws_per_step:
+            uniforms.reserve(self._draws_per_step)
+        if normals.position[0] == normals.size:
+            normals.reserve(1)
         _before_physics(
             self.theta, self.state_index, self.n_actions, config.epsilon, uniforms.values, uniforms.position,
             self.ties, self.chosen, self.actions_norm, MAX_WHEEL_SPEED_M_S, self.commands, self.poses,
-            self.floor, self.lateral, points, offsets, floor_readings, self.leader_state,
-            float(env._rng.standard_normal()), self.leader_constants,
+            self.floor, self.lateral, self.floor_scratch, self.leader_state, normals.values, normals.position,
+            self.leader_constants,
         )
         world.set_wheel_speeds(self.commands)
         contacts = world.step()
-        if contacts.any:
-            self.collided[...] = env._blame(contacts)
-        else:
+        if contacts is world.no_contacts:
             self.collided.fill(False)
-        world.poses_into(self.poses)
-        outcome = _sense(
-            self.poses, world.walls, self.readings, self.estimates, self.truth, env._last_angle, self.state,
-            self.state_index, self.true_index, self.prev_state, self.prev_true, self.lost, self.sensed,
-            self.in_band, env._unseen, self.collided, self.declared_lost, self.episode_end, self.reward,
-            self._sense_constants,
-        )
-        if outcome < 0:
-            raise ValueError("tiling input is NaN")
-        if outcome:
-            self._replace()
-        learner = self.agents[0].learner
-        failed = learn_all(
-            self.theta, self.w, self.e, self.order, self.n_active, self.prev_state, self.chosen, self.reward,
-            self.state_index, self.episode_end, self.n_actions, learner.alpha, learner.eta, config.lam,
-            config.gamma, config.epsilon, config.target_epsilon, learner.trace_threshold, self.ties,
-        )
-        if failed >= 0:
-            raise ValueError(f"action {self.chosen[failed]} has behaviour probability 0 in state {self.prev_state[failed]}")
+        else:
+            self.collided[...] = env._blame(contacts)
         metrics = self.trainer.metrics
         buffers = metrics.record_buffers()
-        if buffers is None:
-            truth = np.abs(self.truth)
-            metrics.record(self.prev_state, self.prev_true, self.in_band, self.reward, truth[:, 0], truth[:, 1],
-                           self.declared_lost, self.collided, self.poses[:, 2])
-        else:
-            record_row(metrics.row, self.prev_state, self.prev_true, self.in_band, self.reward, self.truth,
-                       self.declared_lost, self.collided, self.poses, *buffers)
+        record = buffers is not None
+        outcome = _after_physics(
+            world._state, world._robot_row_array, world._pos_col, world._angle_col, self.poses, world.walls,
+            self.readings, self.estimates, self.truth, env._last_angle, self.state, self.state_index,
+            self.true_index, self.prev_state, self.prev_true, self.lost, self.sensed, self.in_band, env._unseen,
+            self.collided, self.declared_lost, self.episode_end, self.reward, self._sense_constants,
+            self.theta, self.w, self.e, self.order, self.n_active, self.chosen, self.n_actions, learner.alpha,
+            learner.eta, config.lam, config.gamma, config.epsilon, config.target_epsilon, learner.trace_threshold,
+            self.ties, self.values, record, metrics.row, *(buffers if record else self._no_buffers),
+        )
+        if outcome or not record:
+            self._finish_step(outcome, record, buffers)
+        if record:
             metrics.advance()
         env.cycles += 1
+
+    def _finish_step(self, outcome: int, record: bool, buffers) -> None:
+        """The rare ends of a step: a NaN state, an episode end (re-placement in Python, then the
+        learning and the metrics row), an action the behaviour policy could not take; the metrics
+        row of the first two steps (`MetricsTracker.record` sets up the heading memory)."""
+        if outcome == _NAN:
+            raise ValueError("tiling input is NaN")
+        if outcome == _REPLACE:
+            self._replace()
+            config, learner, metrics = self.agents[0].config, self.learner, self.trainer.metrics
+            outcome = _learn_and_record(
+                self.theta, self.w, self.e, self.order, self.n_active, self.prev_state, self.chosen, self.reward,
+                self.state_index, self.episode_end, self.n_actions, learner.alpha, learner.eta, config.lam,
+                config.gamma, config.epsilon, config.target_epsilon, learner.trace_threshold, self.ties, self.values,
+                record, metrics.row, self.prev_true, self.in_band, self.truth, self.declared_lost, self.collided,
+                self.poses, *(buffers if record else self._no_buffers),
+            )
+        if outcome <= _FAILED:
+            failed = _FAILED - outcome
+            raise ValueError(f"action {self.chosen[failed]} has behaviour probability 0 in state {self.prev_state[failed]}")
+        if not record:
+            truth = np.abs(self.truth)
+            self.trainer.metrics.record(self.prev_state, self.prev_true, self.in_band, self.reward, truth[:, 0],
+                                        truth[:, 1], self.declared_lost, self.collided, self.poses[:, 2])
 
     def _replace(self) -> None:
         """`FormationEnv._replace` (it senses into new arrays), then its results back into ours."""
@@ -239,6 +260,7 @@ class FusedLoop:
         """Bring everything outside the kernels up to date: the trainer's generator, the env's and
         the trainer's state index lists, the leader's memory."""
         self.uniforms.sync()
+        self.normals.sync()
         env, trainer = self.env, self.trainer
         env.state_index = self.state_index.tolist()
         env.true_index = self.true_index.tolist()
@@ -248,28 +270,78 @@ class FusedLoop:
 
 @kernel
 def _before_physics(theta, states, n_actions, epsilon, uniforms, position, ties, chosen, actions_norm,
-                    max_wheel, commands, poses, floor, lateral, points, offsets, readings, leader_state,
-                    normal, leader_constants):
+                    max_wheel, commands, poses, floor, lateral, scratch, leader_state, normals, normal_position,
+                    leader_constants):
     """Actions of all followers, their wheel commands (rows 1..), the leader's (row 0)."""
     act_all(theta, states, n_actions, epsilon, uniforms, position, ties, chosen)
     for i in range(chosen.shape[0]):
         for k in range(2):  # np.clip(action, -1, 1) * the wheel limit, as step_arrays
             commands[i + 1, k] = min(max(actions_norm[chosen[i], k], -1.0), 1.0) * max_wheel
     # floor_readings(track, poses[:1]) for a circle: floor = radius, centre x, y, forward, line width, spot
+    points, offsets, readings = scratch[:, 0:2], scratch[:, 2], scratch[:, 3]
     _points_into(poses[:1], floor[3], lateral, points)
     circle_offsets_into(points, floor[0], floor[1], floor[2], offsets)
     _profile_into(offsets, floor[4], floor[5], readings)
+    normal = normals[normal_position[0]]
+    normal_position[0] += 1
     v_left, v_right, speed, side = leader_wheels(leader_state[0], leader_state[1], readings[0], readings[1],
                                                  readings[2], normal, leader_constants)
     commands[0, 0], commands[0, 1] = v_left, v_right
     leader_state[0], leader_state[1] = speed, side
 
 
+_NAN, _REPLACE, _FAILED = 1, 2, -1
+"""`_after_physics` / `_learn_and_record` outcomes (0 = done): a NaN grid input, an episode end
+(learning and the metrics row wait for the re-placement), agent i's action had behaviour
+probability 0 (returned as _FAILED - i)."""
+
+
+@kernel
+def _after_physics(world_state, rows, pos_col, angle_col, poses, walls, readings, estimates, truth, last_angle,
+                   state, state_index, true_index, prev_state, prev_true, lost, sensed, in_band, unseen, collided,
+                   declared_lost, episode_end, reward, constants, theta, w, e, order, n_active, chosen, n_actions,
+                   alpha, eta, lam, gamma, epsilon, target_epsilon, threshold, ties, values, record, row, state_buf,
+                   true_buf, band_buf, reward_buf, distance_buf, angle_buf, losses, collisions, last_heading,
+                   last_turn, heading_jerk):
+    """Poses from the world's records, `_sense`, then (unless an episode ended or a grid input is
+    NaN) `_learn_and_record`. Returns 0 or one of the outcomes above."""
+    _poses_into(world_state, rows, pos_col, angle_col, poses)
+    sensed_outcome = _sense(poses, walls, readings, estimates, truth, last_angle, state, state_index, true_index,
+                            prev_state, prev_true, lost, sensed, in_band, unseen, collided, declared_lost,
+                            episode_end, reward, constants)
+    if sensed_outcome != 0:
+        return sensed_outcome
+    return _learn_and_record(theta, w, e, order, n_active, prev_state, chosen, reward, state_index, episode_end,
+                             n_actions, alpha, eta, lam, gamma, epsilon, target_epsilon, threshold, ties, values,
+                             record, row,
+                             prev_true, in_band, truth, declared_lost, collided, poses, state_buf, true_buf,
+                             band_buf, reward_buf, distance_buf, angle_buf, losses, collisions, last_heading,
+                             last_turn, heading_jerk)
+
+
+@kernel
+def _learn_and_record(theta, w, e, order, n_active, prev_state, chosen, reward, state_index, episode_end,
+                      n_actions, alpha, eta, lam, gamma, epsilon, target_epsilon, threshold, ties, values, record, row,
+                      prev_true, in_band, truth, declared_lost, collided, poses, state_buf, true_buf, band_buf,
+                      reward_buf, distance_buf, angle_buf, losses, collisions, last_heading, last_turn,
+                      heading_jerk):
+    """`learn_all` for every agent, then (with `record`) the metrics row `row` (`record_row`)."""
+    failed = learn_all(theta, w, e, order, n_active, prev_state, chosen, reward, state_index, episode_end,
+                       n_actions, alpha, eta, lam, gamma, epsilon, target_epsilon, threshold, ties, values)
+    if failed >= 0:
+        return _FAILED - failed
+    if record:
+        record_row(row, prev_state, prev_true, in_band, reward, truth, declared_lost, collided, poses, state_buf,
+                   true_buf, band_buf, reward_buf, distance_buf, angle_buf, losses, collisions, last_heading,
+                   last_turn, heading_jerk)
+    return 0
+
+
 @kernel
 def _sense(poses, walls, readings, estimates, truth, last_angle, state, state_index, true_index, prev_state,
            prev_true, lost, sensed, in_band, unseen, collided, declared_lost, episode_end, reward, constants):
     """`FormationEnv._sense` + the outcome part of `step_arrays`, in place; the previous state and
-    true indices are kept in prev_*. Returns -1 on a NaN grid input, 1 when an episode ended, else 0."""
+    true indices are kept in prev_*. Returns _NAN, _REPLACE (an episode ended) or 0."""
     (body_radius, cos_b, sin_b, range_m, cos_half, sin_half, sensors, use, pairs, optimal_distance,
      reach, field_of_view, band_lo, band_hi, distance_range, absolute, inner0, inner1, n1, lost_after_steps,
      optimal_state, w_cell, w_distance, w_angle, w_lost, w_collision, angle_range) = constants
@@ -281,9 +353,9 @@ def _sense(poses, walls, readings, estimates, truth, last_angle, state, state_in
     if not follower_states_into(truth, estimates, last_angle, optimal_distance, reach, field_of_view, band_lo,
                                 band_hi, distance_range, absolute, inner0, inner1, n1, state, state_index,
                                 true_index, lost, sensed, in_band):
-        return -1
+        return _NAN
     ended = step_outcome_into(lost, unseen, lost_after_steps, collided, truth, true_index, optimal_state, w_cell,
                               w_distance, w_angle, w_lost, w_collision, distance_range, angle_range,
                               declared_lost, episode_end, reward)
-    return 1 if ended else 0
+    return _REPLACE if ended else 0
 

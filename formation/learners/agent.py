@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from formation.learners.gq_lambda import GQLambda
-from formation.learners.kernels import EXPLORE, act_first, learn_one_hot
+from formation.learners.kernels import EXPLORE, act_first, learn_one_hot, scratch_floats, scratch_ints
 from formation.learners.persistence import read_agent_file, write_agent_file
 from formation.learners.policies import max_ties, sample_epsilon_greedy
 from formation.learners.profiles import PROFILES, Profile
@@ -77,7 +77,8 @@ class GQAgent:
         self._speeds = [self.action_coder.centre(a) for a in range(self.n_actions)]
         self._rows_of: NDArray[np.float64] | None = None
         self._rows: list[NDArray[np.float64]] = []
-        self._ties = np.empty(self.n_actions, np.int64)  # scratch of the kernels
+        self._ties = scratch_ints(self.n_actions)  # scratch of the kernels
+        self._values = scratch_floats(self.n_actions)
 
     # -- encoding ------------------------------------------------------------------------------
     def state_index(self, state: State) -> int:
@@ -197,7 +198,7 @@ class GQAgent:
         delta = learn_one_hot(
             *learner.kernel_arrays(), s, action, reward,
             next_state, terminal, self.n_actions, learner.alpha, learner.eta, cfg.lam, cfg.gamma,
-            cfg.epsilon, cfg.target_epsilon, learner.trace_threshold, self._ties,
+            cfg.epsilon, cfg.target_epsilon, learner.trace_threshold, self._ties, self._values,
         )
         if delta != delta:
             raise ValueError(f"action {action} has behaviour probability 0 in state {s}")

@@ -163,37 +163,51 @@ def _probability(action, ties, n_ties, epsilon, n_actions):
     return p
 
 
+def scratch_ints(n_actions: int) -> np.ndarray:
+    """Integer scratch for `act_first` / `learn_one_hot`: the ties, then φ̄'s and φ's indices."""
+    return np.empty(2 * n_actions + 1, np.int64)
+
+
+def scratch_floats(n_actions: int) -> np.ndarray:
+    """Float scratch for `learn_one_hot`: φ̄'s values, then φ's."""
+    return np.empty(n_actions + 1)
+
+
 @kernel
 def learn_one_hot(theta, w, e, order, n_active, s, action, reward, next_state, terminal,
-                  n_actions, alpha, eta, lam, gamma, epsilon, target_epsilon, threshold, ties):
+                  n_actions, alpha, eta, lam, gamma, epsilon, target_epsilon, threshold, ties, values):
     """`GQAgent.learn` for one-hot (state, action) features: ρ from the ties of s, φ̄ of the
     target policy at s' (none when terminal: γ = 0 and the traces are reset after). Returns δ,
-    or NaN when the action has behaviour probability 0 (the caller raises)."""
+    or NaN when the action has behaviour probability 0 (the caller raises). `ties` and `values`
+    are scratch (`scratch_ints`, `scratch_floats`): nothing is allocated per call."""
     n_ties = greedy_ties(theta, s * n_actions, n_actions, ties)
     behaviour = _probability(action, ties, n_ties, epsilon, n_actions)
     if behaviour <= 0.0:
         return np.nan
     rho = _probability(action, ties, n_ties, target_epsilon, n_actions) / behaviour
-    phi_idx = np.empty(1, np.int64)
+    phi_idx = ties[2 * n_actions : 2 * n_actions + 1]
     phi_idx[0] = s * n_actions + action
-    phi_val = np.ones(1)
+    phi_val = values[n_actions : n_actions + 1]
+    phi_val[0] = 1.0
     if terminal:
         gamma = 0.0
-        bar_idx = np.empty(0, np.int64)
-        bar_val = np.empty(0)
+        bar_idx = ties[n_actions:n_actions]
+        bar_val = values[:0]
     else:
         base = next_state * n_actions
         n_next = greedy_ties(theta, base, n_actions, ties)
         if target_epsilon != 0.0:
-            bar_idx = np.arange(base, base + n_actions)
-            bar_val = np.empty(n_actions)
+            bar_idx = ties[n_actions : 2 * n_actions]
+            bar_val = values[:n_actions]
             for a in range(n_actions):
+                bar_idx[a] = base + a
                 bar_val[a] = _probability(a, ties, n_next, target_epsilon, n_actions)
         else:
-            bar_idx = np.empty(n_next, np.int64)
-            bar_val = np.full(n_next, 1.0 / n_next)
+            bar_idx = ties[n_actions : n_actions + n_next]
+            bar_val = values[:n_next]
             for t in range(n_next):
                 bar_idx[t] = base + ties[t]
+                bar_val[t] = 1.0 / n_next
     delta = gq_update(theta, w, e, order, n_active, phi_idx, phi_val, bar_idx, bar_val,
                       alpha, eta, lam, gamma, reward, rho, 1.0, threshold)
     if terminal:
@@ -221,14 +235,14 @@ def act_all(theta, states, n_actions, epsilon, uniforms, position, ties, out):
 
 @kernel
 def learn_all(theta, w, e, order, n_active, states, actions, rewards, next_states, terminal,
-              n_actions, alpha, eta, lam, gamma, epsilon, target_epsilon, threshold, ties):
+              n_actions, alpha, eta, lam, gamma, epsilon, target_epsilon, threshold, ties, values):
     """`GQAgent.learn_index` for several agents in order (row i of each array is agent i's).
     Returns -1, or the first agent whose action had behaviour probability 0 (the caller raises;
     the agents before it have learned)."""
     for i in range(states.shape[0]):
         delta = learn_one_hot(theta[i], w[i], e[i], order[i], n_active[i], states[i], actions[i], rewards[i],
                               next_states[i], terminal[i], n_actions, alpha, eta, lam, gamma, epsilon,
-                              target_epsilon, threshold, ties)
+                              target_epsilon, threshold, ties, values)
         if delta != delta:
             return i
     return -1

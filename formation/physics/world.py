@@ -190,7 +190,9 @@ class World:
         self._zero = np.zeros(n, dtype=bool)
         self._scalar = n <= SCALAR_PATH_MAX_ROBOTS
         self._half_turn_per_m_s = half
+        self._speeds = np.zeros((n, 2))  # scalar path: the last commanded wheel speeds, unclipped
         self._commands = np.zeros((n, 5))  # scalar path: left, right, half turn, chord speed, omega
+        self._to_omega = 2.0 / cfg.control_period_s
         self._no_wall = np.zeros(n, dtype=bool)
         self._no_wall.flags.writeable = False
         self._no_contacts = Contacts(pairs=(), wall=self._no_wall)
@@ -262,8 +264,8 @@ class World:
     def set_wheel_speeds(self, speeds: np.ndarray) -> None:
         """Command (N, 2) wheel speeds (left, right) in m/s, clipped to +- max; held from the next step on."""
         limit = self.config.max_wheel_speed_m_s
-        if self._scalar:
-            self._set_wheel_speeds_scalar(np.asarray(speeds, dtype=np.float64), limit)
+        if self._scalar:  # kept as given; `step` clips them and computes the commands in one compiled loop
+            self._speeds[...] = speeds
             return
         wheels = self._wheels
         np.minimum(speeds, limit, out=wheels)
@@ -277,10 +279,6 @@ class World:
         chord.fill(1.0)
         np.divide(np.sin(half_turn), half_turn, out=chord, where=np.not_equal(half_turn, 0.0, out=self._zero))
         chord *= twist[:, 0]
-
-    def _set_wheel_speeds_scalar(self, speeds: np.ndarray, limit: float) -> None:
-        """`set_wheel_speeds` for a few robots: one compiled loop (numpy's per-call cost dominates)."""
-        _scalar_commands_into(speeds, limit, self._half_turn_per_m_s, 2.0 / self.config.control_period_s, self._commands)
 
     def _vectorised_targets(self) -> None:
         """Command velocities (vx, vy, omega) of all robots into the target array, in numpy."""
@@ -309,9 +307,10 @@ class World:
         recorder = self._recorder
         free = recorder.n_touching == 0
         if self._scalar:
-            _scalar_targets_into(self._commands, self._flat_state, self._robot_row_array, self._control_row_array,
-                                 self._read_stride, self._angle_col, self._vel_col, recorder.touch_count, free,
-                                 self._write)
+            _scalar_write_into(self._speeds, self.config.max_wheel_speed_m_s, self._half_turn_per_m_s,
+                               self._to_omega, self._commands, self._flat_state, self._robot_row_array,
+                               self._control_row_array, self._read_stride, self._angle_col, self._vel_col,
+                               recorder.touch_count, free, self._write)
         else:
             self._vectorised_targets()
             self._write_targets(free)
@@ -357,6 +356,11 @@ class World:
         return self._state[self._robot_rows, self._vel_col : self._vel_col + 3].copy()
 
     @property
+    def no_contacts(self) -> Contacts:
+        """The `Contacts` object `step` returns whenever nothing touched (test it with `is`)."""
+        return self._no_contacts
+
+    @property
     def n_robots(self) -> int:
         """Number of robots."""
         return self._n
@@ -365,7 +369,8 @@ class World:
     def wheel_speeds(self) -> np.ndarray:
         """Copy of the clipped (N, 2) wheel speed command."""
         if self._scalar:
-            return self._commands[:, :2].copy()
+            limit = self.config.max_wheel_speed_m_s
+            return np.clip(self._speeds, -limit, limit)
         return self._wheels.copy()
 
     @property
@@ -447,6 +452,16 @@ def _scalar_targets_into(commands, flat_state, robot_rows, control_rows, stride,
         else:
             for k in range(3):
                 write[robot, k] = flat_state[robot * stride + vel_col + k]
+
+
+@kernel
+def _scalar_write_into(speeds, limit, to_half_turn, to_omega, commands, flat_state, robot_rows, control_rows,
+                       stride, angle_col, vel_col, touch_count, free, write):
+    """`World.step`'s velocity records for a few robots: `_scalar_commands_into`, then
+    `_scalar_targets_into`, in one call."""
+    _scalar_commands_into(speeds, limit, to_half_turn, to_omega, commands)
+    _scalar_targets_into(commands, flat_state, robot_rows, control_rows, stride, angle_col, vel_col, touch_count,
+                         free, write)
 
 
 def _as_index(rows: list[int]) -> slice | np.ndarray:

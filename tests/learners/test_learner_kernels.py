@@ -142,7 +142,7 @@ def test_compiled_learn_one_hot_equals_the_interpreted_one():
         reward, terminal = float(rng.normal()), bool(rng.random() < 0.1)
         d1 = compiled.learn_index(s, a, reward, s_next, terminal)
         d2 = slow(*interpreted.learner.kernel_arrays(), s, a, reward, s_next, terminal, 9, 0.1, 0.4,
-                  config.lam, config.gamma, 0.2, 0.05, 0.0, interpreted._ties)
+                  config.lam, config.gamma, 0.2, 0.05, 0.0, interpreted._ties, interpreted._values)
         assert d1 == d2
     assert np.array_equal(compiled.learner.theta, interpreted.learner.theta)
     assert np.array_equal(compiled.learner.traces(), interpreted.learner.traces())

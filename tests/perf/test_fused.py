@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from formation.fused import FusedLoop, UniformBlock
+from formation.fused import DrawBlock, FusedLoop
 from formation.learners import GQLambda
 from formation.physics.leader import Leader, LeaderConfig
 from formation.physics.track import Circle, circle_offsets_into
@@ -84,22 +84,28 @@ def test_scenarios_the_fused_step_does_not_cover_train_the_modular_way(tmp_path,
         FusedLoop(trainer, np.zeros((49, 2)))
 
 
-def test_uniform_block_uses_and_leaves_the_generator_like_one_call_per_value():
-    blocked, plain = np.random.default_rng([3, 1]), np.random.default_rng([3, 1])
-    block = UniformBlock(blocked, size=16)
+def _same_state(a, b):
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same_state(a[k], b[k]) for k in a)
+    return np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("method", ["random", "standard_normal"])
+@pytest.mark.parametrize("bit_generator", [np.random.PCG64, np.random.MT19937])
+def test_draw_block_uses_and_leaves_the_generator_like_one_call_per_value(method, bit_generator):
+    blocked, plain = np.random.Generator(bit_generator(3)), np.random.Generator(bit_generator(3))
+    block = DrawBlock(blocked, method, size=16)
     used = []
-    for n in (3, 1, 5, 16, 2, 7):
+    for n in (3, 1, 5, 16, 2, 7, 0):
         block.reserve(n)
         p = int(block.position[0])
         used += block.values[p : p + n].tolist()
         block.position[0] = p + n
     block.sync()
-    assert used == [plain.random() for _ in used]
-    assert blocked.bit_generator.state == plain.bit_generator.state
+    assert used == [getattr(plain, method)() for _ in used]
+    assert _same_state(blocked.bit_generator.state, plain.bit_generator.state)
     block.sync()  # idempotent
     assert blocked.random() == plain.random()
-    with pytest.raises(ValueError, match="PCG64"):
-        UniformBlock(np.random.Generator(np.random.MT19937(1)))
 
 
 def _command_reference(leader, readings, normal):
