@@ -182,6 +182,7 @@ class World:
         self._wheels = np.zeros((n, 2))
         self._substep_s = cfg.substep_s
         self._substep_range = range(cfg.substeps)
+        self._substeps = cfg.substeps
         self._twist = np.zeros((n, 2))
         half = cfg.control_period_s / (2.0 * cfg.axle_m)
         self._mix = np.array([[0.5, -half], [0.5, half]])
@@ -249,6 +250,7 @@ class World:
         self._write_buffer.set_float_buf(self._write.reshape(-1))
         self._read_buffer = batch.Buffer()
         self._target = np.zeros((self._n, 3))
+        self._chipmunk = _DirectChipmunk.bind(self._space, self._write_buffer, self._read_buffer)
 
     def _read(self) -> None:
         self._read_buffer.clear()
@@ -314,14 +316,20 @@ class World:
         else:
             self._vectorised_targets()
             self._write_targets(free)
-        batch.set_space_bodies(self._space, _WRITE_FIELDS, self._write_buffer)
-        recorder.start_period()
+        direct = self._chipmunk
         space = self._space
-        dt = self._substep_s
-        for _ in self._substep_range:
-            space.step(dt)
+        if direct is not None and not (space._bodies_to_check or space._add_later or space._remove_later
+                                       or space._post_step_callbacks or space._removed_shapes):
+            direct.step(space, recorder, self._substep_s, self._substeps)
+            self._flat_state = direct.state()
+        else:  # pymunk's public calls (the same Chipmunk calls, plus pymunk's bookkeeping)
+            batch.set_space_bodies(space, _WRITE_FIELDS, self._write_buffer)
+            recorder.start_period()
+            dt = self._substep_s
+            for _ in self._substep_range:
+                space.step(dt)
+            self._read()
         self._steps += 1
-        self._read()
         if not recorder.period_pairs and not recorder.period_walls:
             return self._no_contacts
         wall = np.zeros(self._n, dtype=bool)
@@ -387,6 +395,67 @@ class World:
     def space(self) -> pymunk.Space:
         """The Pymunk space, for queries (e.g. sensor equivalence tests); do not add or remove bodies."""
         return self._space
+
+
+class _DirectChipmunk:
+    """`World.step`'s per-period calls made on pymunk's cffi handles directly.
+
+    For a few bodies pymunk's Python wrappers cost more than the physics (`Space.step` runs its
+    add/remove bookkeeping four times a period, `batch.set/get_space_bodies` build their C
+    structs per call). These are the same Chipmunk calls in the same order —
+    `cpSpaceEachBody(set)`, `cpSpaceStep` per substep with the space locked, `cpSpaceEachBody(get)` —
+    made only while pymunk has no deferred work queued (`World.step` checks each period and
+    otherwise uses the public calls). tests/physics checks both give the same world bit for bit.
+    `bind` returns None when this pymunk version lacks the handles.
+    """
+
+    def __init__(self, lib, ffi, space: pymunk.Space, write: batch.Buffer, read: batch.Buffer) -> None:
+        self._ffi = ffi
+        self._cp_step, self._each_body, self._cp_space = lib.cpSpaceStep, lib.cpSpaceEachBody, space._space
+        self._set_fn = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")
+        self._get_fn = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
+        self._set_data, self._get_data = ffi.new("pmBatchedData *"), ffi.new("pmBatchedData *")
+        for data, fields, buffer in ((self._set_data, _WRITE_FIELDS, write), (self._get_data, _READ_FIELDS, read)):
+            data.fields = fields.value
+            data.floatArray = buffer._float_arr
+            data.intArray = buffer._int_arr
+        self._write_floats, self._read_floats, self._read_ints = write._float_arr, read._float_arr, read._int_arr
+        self._read_buffer = read
+
+    @classmethod
+    def bind(cls, space: pymunk.Space, write: batch.Buffer, read: batch.Buffer) -> _DirectChipmunk | None:
+        try:
+            from pymunk._chipmunk import ffi, lib
+
+            for name in ("_bodies_to_check", "_add_later", "_remove_later", "_post_step_callbacks",
+                         "_removed_shapes", "_locked", "threaded"):
+                getattr(space, name)
+            if space.threaded:
+                return None
+            return cls(lib, ffi, space, write, read)
+        except (ImportError, AttributeError):
+            return None
+
+    def step(self, space: pymunk.Space, recorder: ContactRecorder, dt: float, substeps: int) -> None:
+        """Write the velocity records, step `substeps` times, read the body records."""
+        floats = self._write_floats
+        count, floats.num = floats.num, 0
+        self._each_body(self._cp_space, self._set_fn, self._set_data)
+        floats.num = count
+        recorder.start_period()
+        space._locked = True
+        try:
+            for _ in range(substeps):
+                self._cp_step(self._cp_space, dt)
+        finally:
+            space._locked = False
+        self._read_floats.num = 0
+        self._read_ints.num = 0
+        self._each_body(self._cp_space, self._get_fn, self._get_data)
+
+    def state(self) -> np.ndarray:
+        """The body records just read, as a flat float64 array (a view of pymunk's buffer)."""
+        return np.frombuffer(self._read_buffer.float_buf(), dtype=np.float64)
 
 
 def _read_layout() -> tuple[int, int, int, int]:
