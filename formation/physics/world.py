@@ -15,10 +15,11 @@ Model (docs/physics.md has the details and the measured numbers):
   substep; a robot that touches nothing therefore also gets the command velocity directly (its
   traction reaches full speed within 13 ms anyway). A robot in contact keeps its velocity and is driven
   by the traction-limited joints only, so pushes are bounded by the traction force.
-* Velocities of all bodies are written with one ``pymunk.batch.set_space_bodies`` call per period and
-  poses read with one ``get_space_bodies`` call (setting attributes from Python costs more than the
-  physics). The command maths runs on Python floats for up to ``SCALAR_PATH_MAX_ROBOTS`` robots and
-  in numpy above (numpy's per-call overhead dominates for a few robots).
+* Velocities of all bodies are written with one batched set per period and poses read with one
+  batched get (setting attributes from Python costs more than the physics), made on pymunk's cffi
+  handles while pymunk has no deferred work queued (`_DirectChipmunk`: its Python wrappers cost more
+  than the physics of a few bodies), else through ``pymunk.batch`` and ``Space.step``. The command
+  maths (clip, v, omega, chord speed, mid-period heading) is one compiled loop (`_velocities_into`).
 * Contacts: ``space.on_collision`` begin/separate callbacks keep the set of touching pairs; `step`
   reports every robot-robot pair and robot-wall contact that existed at any time during the period.
 * `reset` rebuilds the Space from scratch, so a run depends only on the poses and the commands.
@@ -52,11 +53,6 @@ _READ_FIELDS = (
     batch.BodyFields.ANGLE | batch.BodyFields.POSITION | batch.BodyFields.VELOCITY | batch.BodyFields.ANGULAR_VELOCITY
 )
 _WRITE_FIELDS = batch.BodyFields.VELOCITY | batch.BodyFields.ANGULAR_VELOCITY
-
-SCALAR_PATH_MAX_ROBOTS = 12
-"""Up to this many robots the per-period command maths runs on Python floats (faster than numpy's
-per-call overhead); above it, vectorised numpy. Both compute the same formulas."""
-
 
 @dataclass(frozen=True)
 class WorldConfig:
@@ -179,20 +175,12 @@ class World:
         self._n = n
         self._steps = 0
         self._map_rows()
-        self._wheels = np.zeros((n, 2))
         self._substep_s = cfg.substep_s
         self._substep_range = range(cfg.substeps)
         self._substeps = cfg.substeps
-        self._twist = np.zeros((n, 2))
-        half = cfg.control_period_s / (2.0 * cfg.axle_m)
-        self._mix = np.array([[0.5, -half], [0.5, half]])
-        self._chord = np.zeros(n)
-        self._mid = np.zeros(n)
-        self._zero = np.zeros(n, dtype=bool)
-        self._scalar = n <= SCALAR_PATH_MAX_ROBOTS
-        self._half_turn_per_m_s = half
-        self._speeds = np.zeros((n, 2))  # scalar path: the last commanded wheel speeds, unclipped
-        self._commands = np.zeros((n, 5))  # scalar path: left, right, half turn, chord speed, omega
+        self._half_turn_per_m_s = cfg.control_period_s / (2.0 * cfg.axle_m)
+        self._speeds = np.zeros((n, 2))  # the last commanded wheel speeds, unclipped
+        self._commands = np.zeros((n, 5))  # left, right, half turn, chord speed, omega (`_commands_into`)
         self._to_omega = 2.0 / cfg.control_period_s
         self._no_wall = np.zeros(n, dtype=bool)
         self._no_wall.flags.writeable = False
@@ -235,21 +223,14 @@ class World:
         self._n_rows = len(order)
         robot_rows = [order[b.id] for b in self._bodies]
         control_rows = [order[c.id] for c in self._controls]
-        # interleaved robot/control rows (Pymunk's add order) allow writing both with one assignment
-        self._interleaved = robot_rows == list(range(0, 2 * self._n, 2)) and control_rows == list(
-            range(1, 2 * self._n, 2)
-        )
         self._robot_rows = _as_index(robot_rows)
         self._robot_row_array = np.asarray(robot_rows, dtype=np.int64)
         self._control_row_array = np.asarray(control_rows, dtype=np.int64)
-        self._control_rows = _as_index(control_rows)
         self._read_stride, self._angle_col, self._pos_col, self._vel_col = _read_layout()
-        self._flat_angle = _flat_index(self._robot_rows, self._read_stride, self._angle_col)
         self._write = np.zeros((self._n_rows, 3))
         self._write_buffer = batch.Buffer()
         self._write_buffer.set_float_buf(self._write.reshape(-1))
         self._read_buffer = batch.Buffer()
-        self._target = np.zeros((self._n, 3))
         self._chipmunk = _DirectChipmunk.bind(self._space, self._write_buffer, self._read_buffer)
 
     def _read(self) -> None:
@@ -265,57 +246,15 @@ class World:
     # ------------------------------------------------------------------ control
     def set_wheel_speeds(self, speeds: np.ndarray) -> None:
         """Command (N, 2) wheel speeds (left, right) in m/s, clipped to +- max; held from the next step on."""
-        limit = self.config.max_wheel_speed_m_s
-        if self._scalar:  # kept as given; `step` clips them and computes the commands in one compiled loop
-            self._speeds[...] = speeds
-            return
-        wheels = self._wheels
-        np.minimum(speeds, limit, out=wheels)
-        np.maximum(wheels, -limit, out=wheels)
-        # columns: v = (l + r) / 2 and half the period's turn omega T / 2 = (r - l) T / (2 axle)
-        twist = np.matmul(wheels, self._mix, out=self._twist)
-        half_turn = twist[:, 1]
-        np.multiply(half_turn, 2.0 / self.config.control_period_s, out=self._target[:, 2])
-        # chord speed v sin(omega T / 2) / (omega T / 2), with sinc(0) = 1
-        chord = self._chord
-        chord.fill(1.0)
-        np.divide(np.sin(half_turn), half_turn, out=chord, where=np.not_equal(half_turn, 0.0, out=self._zero))
-        chord *= twist[:, 0]
-
-    def _vectorised_targets(self) -> None:
-        """Command velocities (vx, vy, omega) of all robots into the target array, in numpy."""
-        target = self._target
-        mid = self._mid
-        np.add(self._flat_state[self._flat_angle], self._twist[:, 1], out=mid)
-        np.multiply(self._chord, np.cos(mid), out=target[:, 0])
-        np.multiply(self._chord, np.sin(mid), out=target[:, 1])
-
-    def _write_targets(self, free: bool) -> None:
-        """Copy the target array into the control rows, and into the rows of robots touching nothing."""
-        target = self._target
-        write = self._write
-        if free and self._interleaved:
-            write[: 2 * self._n].reshape(self._n, 2, 3)[...] = target[:, None, :]
-            return
-        write[self._control_rows] = target
-        if free:
-            write[self._robot_rows] = target
-        else:
-            current = self._state[self._robot_rows, self._vel_col : self._vel_col + 3]
-            write[self._robot_rows] = np.where(self._recorder.touch_count[:, None] > 0, current, target)
+        self._speeds[...] = speeds  # `step` clips them and computes the velocities in one compiled loop
 
     def step(self) -> Contacts:
         """Advance one control period with the commanded wheel speeds; return its contacts."""
         recorder = self._recorder
-        free = recorder.n_touching == 0
-        if self._scalar:
-            _scalar_write_into(self._speeds, self.config.max_wheel_speed_m_s, self._half_turn_per_m_s,
-                               self._to_omega, self._commands, self._flat_state, self._robot_row_array,
-                               self._control_row_array, self._read_stride, self._angle_col, self._vel_col,
-                               recorder.touch_count, free, self._write)
-        else:
-            self._vectorised_targets()
-            self._write_targets(free)
+        _velocities_into(self._speeds, self.config.max_wheel_speed_m_s, self._half_turn_per_m_s, self._to_omega,
+                         self._commands, self._flat_state, self._robot_row_array, self._control_row_array,
+                         self._read_stride, self._angle_col, self._vel_col, recorder.touch_count,
+                         recorder.n_touching == 0, self._write)
         direct = self._chipmunk
         space = self._space
         if direct is not None and not (space._bodies_to_check or space._add_later or space._remove_later
@@ -376,10 +315,8 @@ class World:
     @property
     def wheel_speeds(self) -> np.ndarray:
         """Copy of the clipped (N, 2) wheel speed command."""
-        if self._scalar:
-            limit = self.config.max_wheel_speed_m_s
-            return np.clip(self._speeds, -limit, limit)
-        return self._wheels.copy()
+        limit = self.config.max_wheel_speed_m_s
+        return np.clip(self._speeds, -limit, limit)
 
     @property
     def time_s(self) -> float:
@@ -489,7 +426,7 @@ def _poses_into(state, rows, pos_col, angle_col, out):
 
 
 @kernel
-def _scalar_commands_into(speeds, limit, to_half_turn, to_omega, commands):
+def _commands_into(speeds, limit, to_half_turn, to_omega, commands):
     """Per robot, from (left, right) wheel speeds: clipped left, right, half the period's turn
     omega T / 2, the chord speed v sin(omega T / 2) / (omega T / 2) (v when straight), omega."""
     for i in range(speeds.shape[0]):
@@ -504,7 +441,7 @@ def _scalar_commands_into(speeds, limit, to_half_turn, to_omega, commands):
 
 
 @kernel
-def _scalar_targets_into(commands, flat_state, robot_rows, control_rows, stride, angle_col, vel_col, touch_count,
+def _targets_into(commands, flat_state, robot_rows, control_rows, stride, angle_col, vel_col, touch_count,
                          free, write):
     """Command velocities (vx, vy, omega) along the mid-period heading into the write records of
     each robot's control body, and of the robot itself unless it touches something (then it keeps
@@ -524,13 +461,12 @@ def _scalar_targets_into(commands, flat_state, robot_rows, control_rows, stride,
 
 
 @kernel
-def _scalar_write_into(speeds, limit, to_half_turn, to_omega, commands, flat_state, robot_rows, control_rows,
-                       stride, angle_col, vel_col, touch_count, free, write):
-    """`World.step`'s velocity records for a few robots: `_scalar_commands_into`, then
-    `_scalar_targets_into`, in one call."""
-    _scalar_commands_into(speeds, limit, to_half_turn, to_omega, commands)
-    _scalar_targets_into(commands, flat_state, robot_rows, control_rows, stride, angle_col, vel_col, touch_count,
-                         free, write)
+def _velocities_into(speeds, limit, to_half_turn, to_omega, commands, flat_state, robot_rows, control_rows,
+                     stride, angle_col, vel_col, touch_count, free, write):
+    """`World.step`'s velocity records: `_commands_into`, then `_targets_into`, in one call."""
+    _commands_into(speeds, limit, to_half_turn, to_omega, commands)
+    _targets_into(commands, flat_state, robot_rows, control_rows, stride, angle_col, vel_col, touch_count, free,
+                  write)
 
 
 def _as_index(rows: list[int]) -> slice | np.ndarray:
@@ -542,11 +478,3 @@ def _as_index(rows: list[int]) -> slice | np.ndarray:
     elif len(rows) == 1:
         return slice(rows[0], rows[0] + 1)
     return np.asarray(rows, dtype=np.intp)
-
-
-def _flat_index(rows: slice | np.ndarray, stride: int, column: int) -> slice | np.ndarray:
-    """Index into the flat record array of one column of the given rows."""
-    if isinstance(rows, slice):
-        step = rows.step or 1
-        return slice(rows.start * stride + column, rows.stop * stride, step * stride)
-    return rows * stride + column

@@ -184,39 +184,41 @@ def test_world_rejects_bad_shapes():
         WorldConfig(substeps=0)
 
 
-def test_general_row_layout_matches_the_interleaved_fast_path():
-    """The one-assignment write assumes Pymunk's interleaved body order; the general path gives the same."""
-    rng = np.random.default_rng(9)
-    commands = rng.uniform(-0.13, 0.13, (200, 3, 2))
-    fast, general = World(3), World(3)
-    assert fast._interleaved
-    general._interleaved = False
-    for wheels in commands:
-        for world in (fast, general):
-            world.set_wheel_speeds(wheels)
-            world.step()
-    assert np.array_equal(fast.poses(), general.poses())
+def _numpy_velocities(speeds, headings, velocities, touching, limit, period, axle):
+    """The command maths in numpy (the world's path above 12 robots until 2026-12-16): rows of
+    (vx, vy, omega) for the control bodies and for the robots."""
+    wheels = np.clip(speeds, -limit, limit)
+    v = 0.5 * wheels.sum(axis=1)
+    half_turn = (wheels[:, 1] - wheels[:, 0]) * period / (2.0 * axle)
+    safe = np.where(half_turn == 0.0, 1.0, half_turn)
+    chord = v * np.where(half_turn == 0.0, 1.0, np.sin(safe) / safe)
+    mid = headings + half_turn
+    target = np.column_stack([chord * np.cos(mid), chord * np.sin(mid), half_turn * 2.0 / period])
+    return target, np.where(touching[:, None], velocities, target)
 
 
 @pytest.mark.parametrize("crowded", [False, True])
-def test_scalar_and_vectorised_command_paths_agree(crowded):
-    """Few robots use plain-Python command maths, many use numpy: both must drive the same world."""
+@pytest.mark.parametrize("n", [3, 20])
+def test_command_velocities_equal_the_numpy_formulas(crowded, n):
     rng = np.random.default_rng(13)
-    if crowded:  # 6 robots in a row 8 cm apart, centre to centre: many contacts
-        start = np.column_stack([np.arange(6) * 0.08 - 0.2, rng.uniform(-0.02, 0.02, 6), rng.uniform(-3, 3, 6)])
+    if crowded:  # robots in a row 8 cm apart, centre to centre: many contacts
+        start = np.column_stack([np.arange(n) * 0.08 - 0.7, rng.uniform(-0.02, 0.02, n), rng.uniform(-3, 3, n)])
     else:
-        start = line_up(Circle(), 6, spacing=0.1)
-    commands = rng.uniform(-0.13, 0.13, (150, 6, 2))
-    scalar, vectorised = World(6, poses=start), World(6, poses=start)
-    assert scalar._scalar
-    vectorised._scalar = False
+        start = line_up(Circle(radius=0.6), n, spacing=0.12)
+    world = World(n, poses=start)
+    cfg = world.config
     touched = 0
-    for wheels in commands:
-        for world in (scalar, vectorised):
-            world.set_wheel_speeds(wheels)
-        contacts, other = scalar.step(), vectorised.step()
-        assert contacts.pairs == other.pairs and np.array_equal(contacts.wall, other.wall)
+    for wheels in rng.uniform(-0.16, 0.16, (150, n, 2)):
+        wheels[0] = (0.05, 0.05)  # straight: the chord speed is v
+        headings, velocities = world.poses()[:, 2], world.velocities()
+        touching = world._recorder.touch_count > 0
+        world.set_wheel_speeds(wheels)
+        contacts = world.step()
         touched += contacts.any
-        assert np.array_equal(scalar.wheel_speeds, vectorised.wheel_speeds)
-    assert np.allclose(scalar.poses(), vectorised.poses(), rtol=0, atol=1e-12)  # measured: ~1e-15
-    assert (touched > 0) == crowded
+        control, robot = _numpy_velocities(wheels, headings, velocities, touching, cfg.max_wheel_speed_m_s,
+                                           cfg.control_period_s, cfg.axle_m)
+        assert np.allclose(world._write[world._control_row_array], control, rtol=0, atol=1e-15)
+        assert np.allclose(world._write[world._robot_row_array], robot, rtol=0, atol=1e-15)
+        assert np.array_equal(world.wheel_speeds, np.clip(wheels, -cfg.max_wheel_speed_m_s, cfg.max_wheel_speed_m_s))
+    if crowded:
+        assert touched > 10  # the robots in contact kept their velocities
