@@ -298,7 +298,12 @@ class FormationEnv(ParallelEnv):
         return collided
 
     def _replace(self, followers: np.ndarray) -> None:
-        """Re-place followers behind their predecessor (and any follower they would overlap)."""
+        """Re-place followers behind their predecessor (and any follower they would overlap), then sense."""
+        self._place_behind(followers)
+        self._sense(self.world.poses())
+
+    def _place_behind(self, followers: np.ndarray) -> None:
+        """The re-placement of `_replace` (episode ends and lost counters of the moved followers too)."""
         world = self.world
         poses = world.poses()
         pending = set(int(i) + 1 for i in followers)
@@ -318,7 +323,6 @@ class FormationEnv(ParallelEnv):
                 self.episode_end[robot - 1] = True
                 self._unseen[robot - 1] = 0
             robot += 1
-        self._sense(world.poses())
 
     def _observations(self) -> dict[str, np.ndarray]:
         obs = np.minimum(self.readings[1:], self.range_m).astype(np.float32)

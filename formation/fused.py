@@ -8,7 +8,8 @@ allows it (`FusedLoop.unsupported` gives the reason when it does not, and the Tr
    floor readings and line-following command (`leader.leader_wheels`), all wheel commands;
 2. `World.set_wheel_speeds` + `World.step` (Pymunk), contacts → the followers charged (Python);
 3. `_sense`: poses, IR scan, estimator, states, lost counters, episode ends and rewards, into
-   the env's arrays in place; an episode end calls `FormationEnv._replace` (Python, rare);
+   the env's arrays in place; an episode end re-places robots (`FormationEnv._place_behind`,
+   Python, rare) and senses again (`_resense`);
 4. `learners.kernels.learn_all` (every follower's GQ(λ) update) and `metrics.record_row`.
 
 Every number is the one the modular path computes: the kernels are the ones the env, the leader,
@@ -245,16 +246,14 @@ class FusedLoop:
                                         truth[:, 1], self.declared_lost, self.collided, self.poses[:, 2])
 
     def _replace(self) -> None:
-        """`FormationEnv._replace` (it senses into new arrays), then its results back into ours."""
-        env = self.env
-        env._replace(np.flatnonzero(self.episode_end))
-        for name, mine in (("poses", self.poses), ("readings", self.readings), ("true_errors", self.truth),
-                           ("state", self.state), ("lost", self.lost), ("sensed", self.sensed),
-                           ("in_band", self.in_band), ("_true_index", self.true_index)):
-            mine[...] = getattr(env, name)
-        self.estimates[:, :2] = env.estimated_errors
-        self.state_index[...] = env.state_index
-        self._bind_env()
+        """`FormationEnv._replace`: its re-placement (Python), then the sensing again (`_resense`)."""
+        env, world = self.env, self.env.world
+        env._place_behind(np.flatnonzero(self.episode_end))
+        if not _resense(world._state, world._robot_row_array, world._pos_col, world._angle_col, self.poses,
+                        world.walls, self.readings, self.estimates, self.truth, env._last_angle, self.state,
+                        self.state_index, self.true_index, self.lost, self.sensed, self.in_band,
+                        self._sense_constants):
+            raise ValueError("tiling input is NaN")
 
     def sync(self) -> None:
         """Bring everything outside the kernels up to date: the trainer's generator, the env's and
@@ -342,20 +341,39 @@ def _sense(poses, walls, readings, estimates, truth, last_angle, state, state_in
            prev_true, lost, sensed, in_band, unseen, collided, declared_lost, episode_end, reward, constants):
     """`FormationEnv._sense` + the outcome part of `step_arrays`, in place; the previous state and
     true indices are kept in prev_*. Returns _NAN, _REPLACE (an episode ended) or 0."""
-    (body_radius, cos_b, sin_b, range_m, cos_half, sin_half, sensors, use, pairs, optimal_distance,
-     reach, field_of_view, band_lo, band_hi, distance_range, absolute, inner0, inner1, n1, lost_after_steps,
-     optimal_state, w_cell, w_distance, w_angle, w_lost, w_collision, angle_range) = constants
     prev_state[:] = state_index
     prev_true[:] = true_index
-    scan_into(poses, walls, body_radius, cos_b, sin_b, range_m, cos_half, sin_half, readings)
-    absolute_errors_into(poses, optimal_distance, truth)
-    estimate_into(readings[1:], sensors, use, pairs, body_radius, cos_half, optimal_distance, estimates)
-    if not follower_states_into(truth, estimates, last_angle, optimal_distance, reach, field_of_view, band_lo,
-                                band_hi, distance_range, absolute, inner0, inner1, n1, state, state_index,
-                                true_index, lost, sensed, in_band):
+    if not _observe(poses, walls, readings, estimates, truth, last_angle, state, state_index, true_index, lost,
+                    sensed, in_band, constants):
         return _NAN
+    (_, _, _, _, _, _, _, _, _, _, _, _, _, _, distance_range, _, _, _, _, lost_after_steps, optimal_state,
+     w_cell, w_distance, w_angle, w_lost, w_collision, angle_range) = constants
     ended = step_outcome_into(lost, unseen, lost_after_steps, collided, truth, true_index, optimal_state, w_cell,
                               w_distance, w_angle, w_lost, w_collision, distance_range, angle_range,
                               declared_lost, episode_end, reward)
     return _REPLACE if ended else 0
 
+
+@kernel
+def _resense(world_state, rows, pos_col, angle_col, poses, walls, readings, estimates, truth, last_angle, state,
+             state_index, true_index, lost, sensed, in_band, constants):
+    """Poses from the world's records and `_observe` (after a re-placement). False on a NaN grid input."""
+    _poses_into(world_state, rows, pos_col, angle_col, poses)
+    return _observe(poses, walls, readings, estimates, truth, last_angle, state, state_index, true_index, lost,
+                    sensed, in_band, constants)
+
+
+@kernel
+def _observe(poses, walls, readings, estimates, truth, last_angle, state, state_index, true_index, lost, sensed,
+             in_band, constants):
+    """`FormationEnv._sense` in place: IR scan, ground truth, estimator, states and their grid
+    indices. False on a NaN grid input."""
+    (body_radius, cos_b, sin_b, range_m, cos_half, sin_half, sensors, use, pairs, optimal_distance,
+     reach, field_of_view, band_lo, band_hi, distance_range, absolute, inner0, inner1, n1, _, _, _, _, _, _, _,
+     _) = constants
+    scan_into(poses, walls, body_radius, cos_b, sin_b, range_m, cos_half, sin_half, readings)
+    absolute_errors_into(poses, optimal_distance, truth)
+    estimate_into(readings[1:], sensors, use, pairs, body_radius, cos_half, optimal_distance, estimates)
+    return follower_states_into(truth, estimates, last_angle, optimal_distance, reach, field_of_view, band_lo,
+                                band_hi, distance_range, absolute, inner0, inner1, n1, state, state_index,
+                                true_index, lost, sensed, in_band)
