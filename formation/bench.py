@@ -132,7 +132,8 @@ def bare_runner(scenario) -> Callable[[int], None]:
 
 
 def buzzwire_runner(seed: int = 0) -> Callable[[int], None]:
-    """Seeded random actions in `buzzwire/BuzzWire-v3`, resetting at episode ends."""
+    """Seeded random actions in `buzzwire/BuzzWire-v3`, resetting at episode ends. The actions of
+    a call are drawn before it (one `rng.integers` per step would cost a fifth of the step)."""
     import gymnasium
 
     import buzzwire  # noqa: F401  (registers the ids)
@@ -141,11 +142,10 @@ def buzzwire_runner(seed: int = 0) -> Callable[[int], None]:
     env.reset(seed=seed)
     env.action_space.seed(seed)
     rng = np.random.default_rng(seed)
-    n_actions = int(env.action_space.n) if hasattr(env.action_space, "n") else None
+    n_actions = int(env.action_space.n)
 
     def run(n: int) -> None:
-        for _ in range(n):
-            action = int(rng.integers(n_actions)) if n_actions is not None else env.action_space.sample()
+        for action in rng.integers(n_actions, size=n).tolist():
             _, _, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
                 env.reset()
@@ -188,15 +188,19 @@ def row(label: str, t: Timing, extra: str = "") -> str:
 def bench(*, steps: int = 5000, reps: int = 5, warmup: int = 5000, scaling_steps: int = 2000,
           buzzwire_steps: int = 20000, scaling: tuple[int, ...] = SCALING_FOLLOWERS, print_fn=print) -> dict:
     """Run every row, print the table, return the numbers (steps/s are per CPU second)."""
+    from formation.fused import FusedLoop
+
     scenario = load_paper()
     results: dict = {}
     print_fn(f"formation bench  {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     print_fn(machine())
-    print_fn(f"median of {reps} repetitions; {steps} steps each after a {warmup}-step warm-up")
-    print_fn(f"{'row':42s} {'steps/s':>9s} {'wall/s':>9s} {'us/step':>9s}  (steps/s per CPU second; wall = elapsed)")
     with tempfile.TemporaryDirectory(prefix="formation-bench-") as tmp:
         tmp_path = Path(tmp)
         learn = TrainerRunner(scenario, tmp_path / "off", record=False)
+        reason = FusedLoop.unsupported(learn.trainer)
+        print_fn("training step: " + ("fused kernels (formation.fused)" if reason is None else f"modular ({reason})"))
+        print_fn(f"median of {reps} repetitions; {steps} steps each after a {warmup}-step warm-up")
+        print_fn(f"{'row':42s} {'steps/s':>9s} {'wall/s':>9s} {'us/step':>9s}  (steps/s per CPU second; wall = elapsed)")
         learn(warmup)
         t_learn = measure(learn, steps, reps)
         bare = bare_runner(scenario)
