@@ -163,17 +163,7 @@ class FusedLoop:
         self._no_buffers = (metrics.state[:1], metrics.true_state[:1], metrics.in_band[:1], metrics.reward[:1],
                             metrics.abs_distance[:1], metrics.abs_angle[:1], np.zeros_like(metrics.losses),
                             np.zeros_like(metrics.collisions), np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1))
-        kernels = env._kernels
-        inner0, inner1, n1 = env._grid
-        w = env.scenario.reward
-        self._sense_constants = (
-            kernels.body_radius, kernels.cos_b, kernels.sin_b, kernels.range_m, kernels.cos_half, kernels.sin_half,
-            kernels.sensors, kernels.use, kernels.pairs, kernels.optimal_distance,
-            env._reach, env._field_of_view, float(env.band[0]), float(env.band[1]), float(env.distance_range),
-            env._absolute_state, inner0, inner1, n1, env.lost_after_steps, env._optimal_state,
-            float(w.optimal_cell), float(w.distance), float(w.angle), float(w.lost), float(w.collision),
-            float(env.angle_range),
-        )
+        self._sense_floats, self._sense_ints = _pack_sensing(env)
 
     def _bind_env(self) -> None:
         env = self.env
@@ -210,7 +200,7 @@ class FusedLoop:
             world._state, world._robot_row_array, world._pos_col, world._angle_col, self.poses, world.walls,
             self.readings, self.estimates, self.truth, env._last_angle, self.state, self.state_index,
             self.true_index, self.prev_state, self.prev_true, self.lost, self.sensed, self.in_band, env._unseen,
-            self.collided, self.declared_lost, self.episode_end, self.reward, self._sense_constants,
+            self.collided, self.declared_lost, self.episode_end, self.reward, self._sense_floats, self._sense_ints,
             self.theta, self.w, self.e, self.order, self.n_active, self.chosen, self.n_actions, learner.alpha,
             learner.eta, config.lam, config.gamma, config.epsilon, config.target_epsilon, learner.trace_threshold,
             self.ties, self.values, record, metrics.row, *(buffers if record else self._no_buffers),
@@ -252,7 +242,7 @@ class FusedLoop:
         if not _resense(world._state, world._robot_row_array, world._pos_col, world._angle_col, self.poses,
                         world.walls, self.readings, self.estimates, self.truth, env._last_angle, self.state,
                         self.state_index, self.true_index, self.lost, self.sensed, self.in_band,
-                        self._sense_constants):
+                        self._sense_floats, self._sense_ints):
             raise ValueError("tiling input is NaN")
 
     def sync(self) -> None:
@@ -265,6 +255,31 @@ class FusedLoop:
         env.true_index = self.true_index.tolist()
         trainer.state_index, trainer.true_index = env.state_index, env.true_index
         env.leader.speed_m_s, env.leader._last_side = float(self.leader_state[0]), float(self.leader_state[1])
+
+
+(_BODY_RADIUS, _RANGE, _COS_HALF, _SIN_HALF, _OPTIMAL_DISTANCE, _REACH, _FIELD_OF_VIEW, _BAND_LO, _BAND_HI,
+ _DISTANCE_RANGE, _ANGLE_RANGE, _W_CELL, _W_DISTANCE, _W_ANGLE, _W_LOST, _W_COLLISION, _N_FLOATS) = range(17)
+(_ABSOLUTE, _N1, _LOST_AFTER, _OPTIMAL, _K, _N_USE, _N_PAIRS, _N_INNER0, _N_INNER1, _N_INTS) = range(10)
+"""Positions in `_pack_sensing`'s arrays (the tables follow at _N_FLOATS / _N_INTS)."""
+
+
+def _pack_sensing(env) -> tuple[np.ndarray, np.ndarray]:
+    """The sensing and reward constants of `env` as one float64 and one int64 array (a kernel call
+    unpacks a tuple of 27 mixed values at ~4 µs, two arrays at ~0.5 µs): the scalars at the
+    positions above, then cos_b, sin_b, the sensor table (k, 8) and the state grid's inner edges;
+    the flags and counts, then `use` and `pairs`."""
+    kernels, (inner0, inner1, n1), w = env._kernels, env._grid, env.scenario.reward
+    scalars = [kernels.body_radius, kernels.range_m, kernels.cos_half, kernels.sin_half, kernels.optimal_distance,
+               env._reach, env._field_of_view, env.band[0], env.band[1], env.distance_range, env.angle_range,
+               w.optimal_cell, w.distance, w.angle, w.lost, w.collision]
+    floats = np.concatenate([np.array(scalars, dtype=np.float64), kernels.cos_b, kernels.sin_b,
+                             kernels.sensors.ravel(), inner0, inner1])
+    counts = [int(env._absolute_state), n1, env.lost_after_steps, env._optimal_state, kernels.cos_b.shape[0],
+              kernels.use.shape[0], kernels.pairs.shape[0], inner0.shape[0], inner1.shape[0]]
+    ints = np.concatenate([np.array(counts, dtype=np.int64), kernels.use, kernels.pairs.ravel()]).astype(np.int64)
+    if kernels.sensors.shape != (kernels.cos_b.shape[0], 8):
+        raise ValueError(f"sensor table of shape {kernels.sensors.shape}, expected ({kernels.cos_b.shape[0]}, 8)")
+    return floats, ints
 
 
 @kernel
@@ -298,7 +313,7 @@ probability 0 (returned as _FAILED - i)."""
 @kernel
 def _after_physics(world_state, rows, pos_col, angle_col, poses, walls, readings, estimates, truth, last_angle,
                    state, state_index, true_index, prev_state, prev_true, lost, sensed, in_band, unseen, collided,
-                   declared_lost, episode_end, reward, constants, theta, w, e, order, n_active, chosen, n_actions,
+                   declared_lost, episode_end, reward, floats, ints, theta, w, e, order, n_active, chosen, n_actions,
                    alpha, eta, lam, gamma, epsilon, target_epsilon, threshold, ties, values, record, row, state_buf,
                    true_buf, band_buf, reward_buf, distance_buf, angle_buf, losses, collisions, last_heading,
                    last_turn, heading_jerk):
@@ -307,15 +322,14 @@ def _after_physics(world_state, rows, pos_col, angle_col, poses, walls, readings
     _poses_into(world_state, rows, pos_col, angle_col, poses)
     sensed_outcome = _sense(poses, walls, readings, estimates, truth, last_angle, state, state_index, true_index,
                             prev_state, prev_true, lost, sensed, in_band, unseen, collided, declared_lost,
-                            episode_end, reward, constants)
+                            episode_end, reward, floats, ints)
     if sensed_outcome != 0:
         return sensed_outcome
     return _learn_and_record(theta, w, e, order, n_active, prev_state, chosen, reward, state_index, episode_end,
                              n_actions, alpha, eta, lam, gamma, epsilon, target_epsilon, threshold, ties, values,
-                             record, row,
-                             prev_true, in_band, truth, declared_lost, collided, poses, state_buf, true_buf,
-                             band_buf, reward_buf, distance_buf, angle_buf, losses, collisions, last_heading,
-                             last_turn, heading_jerk)
+                             record, row, prev_true, in_band, truth, declared_lost, collided, poses, state_buf,
+                             true_buf, band_buf, reward_buf, distance_buf, angle_buf, losses, collisions,
+                             last_heading, last_turn, heading_jerk)
 
 
 @kernel
@@ -338,17 +352,18 @@ def _learn_and_record(theta, w, e, order, n_active, prev_state, chosen, reward, 
 
 @kernel
 def _sense(poses, walls, readings, estimates, truth, last_angle, state, state_index, true_index, prev_state,
-           prev_true, lost, sensed, in_band, unseen, collided, declared_lost, episode_end, reward, constants):
+           prev_true, lost, sensed, in_band, unseen, collided, declared_lost, episode_end, reward, floats, ints):
     """`FormationEnv._sense` + the outcome part of `step_arrays`, in place; the previous state and
     true indices are kept in prev_*. Returns _NAN, _REPLACE (an episode ended) or 0."""
     prev_state[:] = state_index
     prev_true[:] = true_index
     if not _observe(poses, walls, readings, estimates, truth, last_angle, state, state_index, true_index, lost,
-                    sensed, in_band, constants):
+                    sensed, in_band, floats, ints):
         return _NAN
-    (_, _, _, _, _, _, _, _, _, _, _, _, _, _, distance_range, _, _, _, _, lost_after_steps, optimal_state,
-     w_cell, w_distance, w_angle, w_lost, w_collision, angle_range) = constants
-    ended = step_outcome_into(lost, unseen, lost_after_steps, collided, truth, true_index, optimal_state, w_cell,
+    distance_range, angle_range = floats[_DISTANCE_RANGE], floats[_ANGLE_RANGE]
+    w_cell, w_distance, w_angle = floats[_W_CELL], floats[_W_DISTANCE], floats[_W_ANGLE]
+    w_lost, w_collision = floats[_W_LOST], floats[_W_COLLISION]
+    ended = step_outcome_into(lost, unseen, ints[_LOST_AFTER], collided, truth, true_index, ints[_OPTIMAL], w_cell,
                               w_distance, w_angle, w_lost, w_collision, distance_range, angle_range,
                               declared_lost, episode_end, reward)
     return _REPLACE if ended else 0
@@ -356,21 +371,31 @@ def _sense(poses, walls, readings, estimates, truth, last_angle, state, state_in
 
 @kernel
 def _resense(world_state, rows, pos_col, angle_col, poses, walls, readings, estimates, truth, last_angle, state,
-             state_index, true_index, lost, sensed, in_band, constants):
+             state_index, true_index, lost, sensed, in_band, floats, ints):
     """Poses from the world's records and `_observe` (after a re-placement). False on a NaN grid input."""
     _poses_into(world_state, rows, pos_col, angle_col, poses)
     return _observe(poses, walls, readings, estimates, truth, last_angle, state, state_index, true_index, lost,
-                    sensed, in_band, constants)
+                    sensed, in_band, floats, ints)
 
 
 @kernel
 def _observe(poses, walls, readings, estimates, truth, last_angle, state, state_index, true_index, lost, sensed,
-             in_band, constants):
+             in_band, floats, ints):
     """`FormationEnv._sense` in place: IR scan, ground truth, estimator, states and their grid
-    indices. False on a NaN grid input."""
-    (body_radius, cos_b, sin_b, range_m, cos_half, sin_half, sensors, use, pairs, optimal_distance,
-     reach, field_of_view, band_lo, band_hi, distance_range, absolute, inner0, inner1, n1, _, _, _, _, _, _, _,
-     _) = constants
+    indices. False on a NaN grid input. `floats`, `ints`: `_pack_sensing`."""
+    body_radius, range_m = floats[_BODY_RADIUS], floats[_RANGE]
+    cos_half, sin_half = floats[_COS_HALF], floats[_SIN_HALF]
+    optimal_distance, reach, field_of_view = floats[_OPTIMAL_DISTANCE], floats[_REACH], floats[_FIELD_OF_VIEW]
+    band_lo, band_hi, distance_range = floats[_BAND_LO], floats[_BAND_HI], floats[_DISTANCE_RANGE]
+    k, n_use, n_pairs, n_inner0, n_inner1 = ints[_K], ints[_N_USE], ints[_N_PAIRS], ints[_N_INNER0], ints[_N_INNER1]
+    start = _N_FLOATS
+    cos_b, sin_b = floats[start : start + k], floats[start + k : start + 2 * k]
+    sensors = floats[start + 2 * k : start + 10 * k].reshape((k, 8))
+    inner0 = floats[start + 10 * k : start + 10 * k + n_inner0]
+    inner1 = floats[start + 10 * k + n_inner0 : start + 10 * k + n_inner0 + n_inner1]
+    use = ints[_N_INTS : _N_INTS + n_use]
+    pairs = ints[_N_INTS + n_use : _N_INTS + n_use + 2 * n_pairs].reshape((n_pairs, 2))
+    absolute, n1 = ints[_ABSOLUTE] != 0, ints[_N1]
     scan_into(poses, walls, body_radius, cos_b, sin_b, range_m, cos_half, sin_half, readings)
     absolute_errors_into(poses, optimal_distance, truth)
     estimate_into(readings[1:], sensors, use, pairs, body_radius, cos_half, optimal_distance, estimates)

@@ -357,7 +357,8 @@ class _DirectChipmunk:
             data.floatArray = buffer._float_arr
             data.intArray = buffer._int_arr
         self._write_floats, self._read_floats, self._read_ints = write._float_arr, read._float_arr, read._int_arr
-        self._read_buffer = read
+        self._float_size = ffi.sizeof("cpFloat")
+        self._view, self._view_pointer, self._view_count = None, None, -1
 
     @classmethod
     def bind(cls, space: pymunk.Space, write: batch.Buffer, read: batch.Buffer) -> _DirectChipmunk | None:
@@ -391,8 +392,14 @@ class _DirectChipmunk:
         self._each_body(self._cp_space, self._get_fn, self._get_data)
 
     def state(self) -> np.ndarray:
-        """The body records just read, as a flat float64 array (a view of pymunk's buffer)."""
-        return np.frombuffer(self._read_buffer.float_buf(), dtype=np.float64)
+        """The body records just read, as a flat float64 array: a view of pymunk's buffer, made
+        again only when pymunk has moved or resized it."""
+        floats = self._read_floats
+        pointer, count = floats.arr, floats.num
+        if pointer != self._view_pointer or count != self._view_count:
+            self._view = np.frombuffer(self._ffi.buffer(pointer, self._float_size * count), dtype=np.float64)
+            self._view_pointer, self._view_count = pointer, count
+        return self._view
 
 
 def _read_layout() -> tuple[int, int, int, int]:
