@@ -90,9 +90,11 @@ class Circle(Track):
 
 @kernel
 def circle_offsets_into(points, radius, centre_x, centre_y, out):
-    """`Circle.lateral_offset` of (M, 2) points into `out` (M,), as a compiled loop."""
+    """`Circle.lateral_offset` of (M, 2) points into `out` (M,), as a compiled loop. `np.hypot`
+    (libm's hypot, compiled or not, as the numpy method), not `math.hypot`: CPython's own differs
+    in the last bit."""
     for i in range(points.shape[0]):
-        out[i] = radius - math.hypot(points[i, 0] - centre_x, points[i, 1] - centre_y)
+        out[i] = radius - np.hypot(points[i, 0] - centre_x, points[i, 1] - centre_y)
 
 
 _ELLIPSE_TABLE_SIZE = 4096

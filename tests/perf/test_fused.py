@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from formation import jit
 from formation.fused import DrawBlock, FusedLoop
 from formation.learners import GQLambda
 from formation.physics.leader import Leader, LeaderConfig
@@ -148,11 +149,12 @@ def test_leader_command_equals_its_plain_python_form(config):
         assert compiled.get_state() == reference.get_state()
 
 
-def test_circle_offsets_kernel_equals_the_track_method():
+@pytest.mark.parametrize("compiled", [True, False])
+def test_circle_offsets_kernel_equals_the_track_method(compiled):
     circle = Circle(radius=0.7, centre=(0.1, -0.2))
-    points = np.random.default_rng(4).uniform(-1.0, 1.0, (500, 2))
-    out = np.empty(500)
-    circle_offsets_into(points, circle.radius, *circle.centre, out)
+    points = np.random.default_rng(4).uniform(-1.0, 1.0, (20000, 2))
+    out = np.empty(20000)
+    (circle_offsets_into if compiled else jit.interpreted(circle_offsets_into))(points, circle.radius, *circle.centre, out)
     assert np.array_equal(out, circle.lateral_offset(points))
 
 
