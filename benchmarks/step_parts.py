@@ -2,11 +2,13 @@
 
     .venv/bin/python benchmarks/step_parts.py [--calls 3000] [--repeats 5]
 
-Trains `scenarios/paper-line4.yaml` for 2000 steps, then times every piece of the step but the
-physics (`FormationEnv.step_arrays`' leader and sensing, the agents' act/learn, the metrics) by
-calling it repeatedly on the current state: the best of `--repeats` runs of `--calls` calls, in µs per call, and the number
-of calls per env step. The pieces are not exactly additive (caches, the loop around them):
-compare their sum with the full row of `formation bench`.
+Trains `scenarios/paper-line4.yaml` for 3000 steps (the fused training step, `formation.fused`),
+then calls each piece of `FusedLoop.step` repeatedly on the current state: the best of
+`--repeats` runs of `--calls` calls, in µs per call. Also: the two kernels' share that is only
+numba's argument unboxing (a kernel with the same arguments that does nothing), and the pieces of
+the physics. The pieces are not exactly additive (caches, the loop around them): compare their
+sum with the full row of `formation bench`. Stepping the world over and over at the end leaves
+the run in a state nobody trains from.
 """
 
 from __future__ import annotations
@@ -19,8 +21,14 @@ from pathlib import Path
 import numpy as np
 
 from formation.bench import TrainerRunner, load_paper, machine
-from formation.rewards import follower_reward
-from formation.sensors.floor import floor_readings
+from formation.fused import FusedLoop
+from formation.jit import kernel
+
+
+@kernel
+def _unboxing_only(*args):
+    """Does nothing: what a call with these arguments costs before any work."""
+    return 0
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -31,40 +39,32 @@ def main(argv: list[str] | None = None) -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         runner = TrainerRunner(load_paper(), Path(tmp), record=False)
-        runner(2000)
+        runner(3000)
         trainer = runner.trainer
-        env, agent, metrics = trainer.env, next(iter(trainer.agents.values())), trainer.metrics
-        rng = np.random.default_rng(0)
-        poses, walls = env.world.poses(), env.world.walls
-        n = env.n_followers
-        w = env.scenario.reward
-        truth = env.true_errors
-        abs_truth = np.abs(truth)
-        s, s_next = trainer.state_index[0], trainer.state_index[1]
+        profile = trainer.profile
+        actions = np.array([profile.wheel_speeds(a) for a in range(profile.n_actions)]) / profile.max_wheel_speed_m_s
+        loop = FusedLoop(trainer, actions)
+        world = trainer.env.world
+        speeds = world.wheel_speeds
         pieces = [
-            ("leader: floor readings + command", 1, lambda: env.leader.command(
-                floor_readings(env.track, poses[:1], line_width=env._line_width)[0], rng)),
-            ("world.poses", 1, env.world.poses),
-            ("env._sense (scan, estimator, states)", 1, lambda: env._sense(poses)),
-            ("  of which kernels.scan", 1, lambda: env._kernels.scan(poses, walls)),
-            ("  of which kernels.estimate", 1, lambda: env._kernels.estimate(env.readings[1:])),
-            ("reward (numpy follower_reward, for scale)", 0, lambda: follower_reward(
-                truth[:, 0], truth[:, 1], np.zeros(n, bool), env.declared_lost, env.collided,
-                w_cell=w.optimal_cell, w_distance=w.distance, w_angle=w.angle, w_lost=w.lost,
-                w_collision=w.collision, distance_range=env.distance_range, angle_range=env.angle_range)),
-            ("GQAgent.act_index", n, lambda: agent.act_index(s, rng)),
-            ("GQAgent.learn_index", n, lambda: agent.learn_index(s, 3, 0.1, s_next, False)),
-            ("MetricsTracker.record", 1, lambda: metrics.record(
-                trainer.state_index, trainer.true_index, env.in_band, env.reward, abs_truth[:, 0],
-                abs_truth[:, 1], env.declared_lost, env.collided, env.poses[:, 2])),
+            ("FusedLoop.before_physics (act, leader, commands)", loop.before_physics),
+            ("FusedLoop.after_physics (sense, reward, learn, metrics)", loop.after_physics),
+            ("  of which argument unboxing (47 arguments)", lambda: _unboxing_only(
+                world._state, world._robot_row_array, world._pos_col, world._angle_col, loop.poses, world.walls,
+                loop.readings, loop.estimates, loop.truth, trainer.env._last_angle, loop.state, loop.state_index,
+                loop.true_index, loop.prev_state, loop.prev_true, loop.lost, loop.sensed, loop.in_band,
+                trainer.env._unseen, loop.collided, loop.declared_lost, loop.episode_end, loop.reward,
+                loop._sense_floats, loop._sense_ints, loop.theta, loop.w, loop.e, loop.order, loop.n_active,
+                loop.chosen, 49, 0.1, 1.0, 0.8, 0.95, 0.05, 0.0, 0.0, loop.ties, loop.values, True, 0,
+                *trainer.metrics.record_buffers())),
+            ("world.set_wheel_speeds + world.step (bare physics)", lambda: (world.set_wheel_speeds(speeds), world.step())),
         ]
         print(machine())
-        print(f"{'piece':45s} {'us/call':>8s} {'calls/step':>10s} {'us/step':>8s}")
-        for label, per_step, call in pieces:
+        print(f"{'piece':58s} {'us/call':>8s}")
+        for label, call in pieces:
             best = min(timeit.repeat(call, number=args.calls, repeat=args.repeats)) / args.calls * 1e6
-            print(f"{label:45s} {best:8.1f} {per_step:10d} {best * per_step:8.1f}")
-    print("(physics, set_wheel_speeds + World.step, is `formation bench`'s bare row: stepping it here over and"
-          " over would drive the robots into each other; compare the sum with bench's full row)")
+            print(f"{label:58s} {best:8.1f}")
+        loop.sync()
 
 
 if __name__ == "__main__":

@@ -175,24 +175,38 @@ class FusedLoop:
 
     def step(self) -> None:
         """One env step with learning and the metrics row (what `Trainer.train`'s fast path does)."""
-        env, world, config, learner = self.env, self.env.world, self.agents[0].config, self.learner
+        self.before_physics()
+        self.physics()
+        self.after_physics()
+        self.env.cycles += 1
+
+    def before_physics(self) -> None:
+        """Every follower's action, the leader's command, all wheel commands (`_before_physics`)."""
         uniforms, normals = self.uniforms, self.normals
         if uniforms.position[0] > uniforms.size - self._draws_per_step:
             uniforms.reserve(self._draws_per_step)
         if normals.position[0] == normals.size:
             normals.reserve(1)
         _before_physics(
-            self.theta, self.state_index, self.n_actions, config.epsilon, uniforms.values, uniforms.position,
-            self.ties, self.chosen, self.actions_norm, MAX_WHEEL_SPEED_M_S, self.commands, self.poses,
-            self.floor, self.lateral, self.floor_scratch, self.leader_state, normals.values, normals.position,
-            self.leader_constants,
+            self.theta, self.state_index, self.n_actions, self.agents[0].config.epsilon, uniforms.values,
+            uniforms.position, self.ties, self.chosen, self.actions_norm, MAX_WHEEL_SPEED_M_S, self.commands,
+            self.poses, self.floor, self.lateral, self.floor_scratch, self.leader_state, normals.values,
+            normals.position, self.leader_constants,
         )
+
+    def physics(self) -> None:
+        """The world's control period with the commands; the followers charged with a contact."""
+        world = self.env.world
         world.set_wheel_speeds(self.commands)
         contacts = world.step()
         if contacts is world.no_contacts:
             self.collided.fill(False)
         else:
-            self.collided[...] = env._blame(contacts)
+            self.collided[...] = self.env._blame(contacts)
+
+    def after_physics(self) -> None:
+        """Sensing, reward, learning and the metrics row (`_after_physics`, `_finish_step`)."""
+        env, world, config, learner = self.env, self.env.world, self.agents[0].config, self.learner
         metrics = self.trainer.metrics
         buffers = metrics.record_buffers()
         record = buffers is not None
@@ -209,7 +223,6 @@ class FusedLoop:
             self._finish_step(outcome, record, buffers)
         if record:
             metrics.advance()
-        env.cycles += 1
 
     def _finish_step(self, outcome: int, record: bool, buffers) -> None:
         """The rare ends of a step: a NaN state, an episode end (re-placement in Python, then the
