@@ -207,6 +207,7 @@ class BuzzWireEnv(gym.Env):
         self._wire_linked = np.ones(len(wire) - 1, dtype=bool)
         self._walls = end_walls(wire, cfg.n_ele_wall, cfg.wall_gap, cfg.wall_half_length)
         self._grid = NeighbourGrid(wire, self._walls, self._neighbour_radius(wire))
+        self._grid_r2 = self._grid.radius**2
         self._goal_index = goal_index(wire, cfg.goal)
         count = cfg.n_checkpoints
         self._checkpoint_index = [round(j * self._goal_index / (count + 1)) for j in range(1, count + 1)]
@@ -239,11 +240,21 @@ class BuzzWireEnv(gym.Env):
         cfg = self.config
         previous_progress = self._progress
         attempted = transition(self._pose, self._moves[int(action)], cfg.frame)
-        local = self._local(attempted)
-        hit = self._hits(attempted, local)
-        if not hit:
+        near = self._grid.around(attempted[0], attempted[1])
+        outcome, progress, front, w_front, back, w_back, i4u, i4w, phi = kernels.step_features(
+            near.x, near.y, near.n_wire, near.wire_index, near.linked, attempted[0], attempted[1], attempted[2],
+            cfg.diameter, cfg.length, self._r2, self._grid_r2, cfg.distance_roi,
+        )  # = _hits, then _observe (tests/buzzwire/test_kernels.py)
+        hit = outcome == kernels.HIT
+        if outcome == kernels.NO_HIT:
+            self._pose, self._progress = attempted, int(progress)
+            half_d = cfg.diameter / 2.0
+            self._features = LoopFeatures(d_bd=half_d - w_front if front else None,
+                                          d_ac=half_d - w_back if back else None,
+                                          theta=attempted[2], phi=phi, roi_point=(i4u, i4w))
+        elif not hit:  # no wire point near enough: the whole wire
             self._pose = attempted
-            self._progress, self._features = self._observe(attempted, local)
+            self._progress, self._features = self._observe(attempted)
         elif cfg.reset_mode != "prev_pos":
             self._pose = self._start_pose if cfg.reset_mode == "start" else self._checkpoint_pose
             self._progress, self._features = self._observe(self._pose)

@@ -104,3 +104,36 @@ def encode_into(d_bd, d_ac, theta, phi, diameter, n_line, n_circle, n_angle, out
     out[2 * n_line + int(math.floor((theta + math.pi) / (2.0 * math.pi) * n_circle)) % n_circle] = 1
     angle = min(max(int(math.floor((phi + math.pi / 2.0) / math.pi * n_angle)), 0), n_angle - 1)
     out[2 * n_line + n_circle + angle] = 1
+
+
+NO_HIT, HIT, FALLBACK = 0, 1, 2
+"""`step_features` outcomes: features computed; the loop hits; no wire point near enough (the
+env's `_observe` falls back to the whole wire)."""
+
+
+@kernel
+def step_features(near_x, near_y, n_wire, index, linked, x, y, theta, diameter, length, r2_limit, grid_r2,
+                  distance_roi):
+    """`BuzzWireEnv.step`'s geometry for an attempted pose in one call, on the points of its
+    neighbourhood (wire points first): the hit test, then the progress index and the raw
+    features, as `_local`, `_hits`, `_observe` and `features.loop_features` compute them.
+
+    Returns (outcome, progress, front found, w of the front crossing, back found, w of the back
+    crossing, I4 u, I4 w, phi); only the outcome means anything unless it is `NO_HIT`.
+    """
+    u, w = to_loop_frame(near_x, near_y, x, y, theta)
+    if u.shape[0] and hits_corner(u, w, diameter, length, r2_limit):
+        return HIT, -1, False, 0.0, False, 0.0, 0.0, 0.0, 0.0
+    if n_wire == 0:
+        return FALLBACK, -1, False, 0.0, False, 0.0, 0.0, 0.0, 0.0
+    u, w = u[:n_wire], w[:n_wire]
+    r2, nearest = squared_norms(u, w)
+    if r2[nearest] >= grid_r2:
+        return FALLBACK, -1, False, 0.0, False, 0.0, 0.0, 0.0, 0.0
+    progress = index[nearest]
+    half_d = diameter / 2.0
+    front, w_front = edge_crossing(u, w, index, linked, length / 2.0, half_d, progress)
+    back, w_back = edge_crossing(u, w, index, linked, -length / 2.0, half_d, progress)
+    i4u, i4w = roi_point(u, w, index, linked, distance_roi, progress, r2)
+    phi = min(max(math.atan2(i4w, i4u), -math.pi / 2.0), math.pi / 2.0)
+    return NO_HIT, progress, front, w_front, back, w_back, i4u, i4w, phi

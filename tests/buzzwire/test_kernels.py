@@ -83,3 +83,37 @@ def test_encode_kernel_equals_the_bins():
         got = encode(features, diameter=10.0, n_enc_line=9, n_enc_circle=21, n_enc_angle=11)
         assert np.array_equal(got, want)
         assert np.array_equal(encode(features, diameter=10.0, n_enc_line=9, n_enc_circle=21, n_enc_angle=11, out=np.ones(50, np.int8)), want)
+
+
+@pytest.mark.parametrize("wire_name", ["validation", "four_left_corners"])
+def test_step_features_kernel_equals_the_env_methods(wire_name):
+    """The fused per-step geometry (`kernels.step_features`) against `_hits` and `_observe`, the
+    methods `step` used before it, on poses along and off the wire (hits and fall-backs too)."""
+    from buzzwire.env import BuzzWireEnv
+    from buzzwire.wires import WIRES
+
+    env = BuzzWireEnv()
+    wires = validation_wires(3, seed=5) if wire_name == "validation" else [WIRES["four_left_corners"]()]
+    rng = np.random.default_rng(8)
+    seen = {kernels.NO_HIT: 0, kernels.HIT: 0, kernels.FALLBACK: 0}
+    for wire in wires:
+        env.reset(seed=1, options={"wire": wire})
+        cfg = env.config
+        for _ in range(700):
+            k = int(rng.integers(len(wire)))
+            offset = rng.normal(0.0, 6.0, 2) * (20.0 if rng.random() < 0.05 else 1.0)  # a few far off the wire
+            pose = (float(wire[k, 0] + offset[0]), float(wire[k, 1] + offset[1]), float(rng.uniform(-math.pi, math.pi)))
+            near = env._grid.around(pose[0], pose[1])
+            outcome, progress, front, w_front, back, w_back, i4u, i4w, phi = kernels.step_features(
+                near.x, near.y, near.n_wire, near.wire_index, near.linked, *pose, cfg.diameter, cfg.length,
+                env._r2, env._grid_r2, cfg.distance_roi)
+            seen[outcome] += 1
+            assert (outcome == kernels.HIT) == env._hits(pose)
+            if outcome == kernels.NO_HIT:
+                want_progress, want = env._observe(pose)
+                half_d = cfg.diameter / 2.0
+                assert progress == want_progress
+                assert (half_d - w_front if front else None) == want.d_bd
+                assert (half_d - w_back if back else None) == want.d_ac
+                assert (i4u, i4w) == want.roi_point and phi == want.phi
+    assert min(seen.values()) > 0, seen  # every outcome was exercised
