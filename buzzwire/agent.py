@@ -7,6 +7,12 @@ per row: ``Q(s, .) = sum of theta2d[rows]``. Learning is :class:`formation.learn
 epsilon-greedy with ``target_epsilon``). ``excluded_actions`` (e.g. the no-op 13) are never
 taken: behaviour and target policies live on the other actions. Randomness only from the
 Generator passed to ``act``.
+
+``hit_memory``: the agent's state also holds the action of the previous step if that step hit
+(one extra row per action, active only on the step after a hit). Under ``reset_mode:
+prev_pos`` a hit leaves the pose, hence the observation, unchanged, so without it a greedy
+policy that hits once repeats the same action until the step limit; with it Q can learn that
+repeating the action that just hit hits again.
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ class TiledGQAgent:
         initial_q: float = 0.0,
         tiling_name: str = "",
         excluded_actions: tuple[int, ...] = (),
+        hit_memory: bool = False,
     ) -> None:
         if any(not 0 <= a < N_ACTIONS for a in excluded_actions) or len(set(excluded_actions)) >= N_ACTIONS:
             raise ValueError(f"excluded_actions must be distinct actions in [0, {N_ACTIONS}) and leave at least one")
@@ -53,15 +60,22 @@ class TiledGQAgent:
         self.gamma = float(gamma)
         self.lam = float(lam)
         self.target_epsilon = float(target_epsilon)
-        n_features = tiler.n_rows * N_ACTIONS
+        self.hit_memory = bool(hit_memory)
+        """Rows tiler.n_rows + a (a = the action that hit on the previous step) exist and are used."""
+        n_features = (tiler.n_rows + (N_ACTIONS if self.hit_memory else 0)) * N_ACTIONS
         theta = np.full(n_features, initial_q / self.n_tilings)
+        theta[tiler.n_rows * N_ACTIONS :] = 0.0  # the hit-memory rows start neutral: Q(s) = initial_q after a hit too
         self.learner = GQLambda(n_features, alpha / self.n_tilings, eta, theta=theta)
         self._ones = [1.0] * self.n_tilings
 
     # -- values and actions -----------------------------------------------------------------
-    def rows(self, observation: np.ndarray) -> list[int]:
-        """Active state rows of a one-hot observation."""
-        return self.tiler.rows_of_observation(observation)
+    def rows(self, observation: np.ndarray, hit_action: int | None = None) -> list[int]:
+        """Active state rows of a one-hot observation; with ``hit_memory`` and ``hit_action`` (the
+        action of the previous step, which hit) also the memory row ``tiler.n_rows + hit_action``."""
+        rows = self.tiler.rows_of_observation(observation)
+        if self.hit_memory and hit_action is not None:
+            rows.append(self.tiler.n_rows + hit_action)
+        return rows
 
     def q_values(self, rows: list[int]) -> list[float]:
         """Q(s, a) for all actions of the state with these active rows (-inf for excluded actions)."""
@@ -124,10 +138,11 @@ class TiledGQAgent:
     ) -> float:
         """One GQ(lambda) step for (s, a, r, s'); ``next_rows=None`` means s' is the finish (gamma 0)."""
         phi = [r * N_ACTIONS + action for r in rows]
+        ones = self._ones if len(rows) == self.n_tilings else [1.0] * len(rows)  # + the hit-memory row
         if next_rows is None or next_q is None:
-            return self.learner.learn_sparse(phi, self._ones, [], [], self.lam, 0.0, reward, rho)
+            return self.learner.learn_sparse(phi, ones, [], [], self.lam, 0.0, reward, rho)
         bar_idx, bar_val = self.expected_next(next_rows, next_q)
-        return self.learner.learn_sparse(phi, self._ones, bar_idx, bar_val, self.lam, self.gamma, reward, rho)
+        return self.learner.learn_sparse(phi, ones, bar_idx, bar_val, self.lam, self.gamma, reward, rho)
 
     def set_step_size(self, alpha: float) -> None:
         """Set the step size (divided by the number of tilings, as at construction)."""
@@ -153,6 +168,7 @@ class TiledGQAgent:
                 tilings=tilings,
                 n_actions=np.array(N_ACTIONS),
                 excluded_actions=np.array(self.excluded_actions, dtype=np.int64),
+                hit_memory=np.array(self.hit_memory),
                 alpha=np.array(self.learner.alpha * self.n_tilings),
                 eta=np.array(self.learner.eta),
                 gamma=np.array(self.gamma),
@@ -193,6 +209,7 @@ class TiledGQAgent:
                 target_epsilon=float(data["target_epsilon"]),
                 tiling_name=name,
                 excluded_actions=tuple(int(a) for a in data["excluded_actions"]),
+                hit_memory="hit_memory" in data.files and bool(data["hit_memory"]),  # absent: written before it existed
             )
             if data["theta"].shape != agent.learner.theta.shape or data["w"].shape != agent.learner.w.shape:
                 raise ValueError(f"{path}: weights of shape {data['theta'].shape}, expected {agent.learner.theta.shape}")

@@ -46,8 +46,11 @@ def run_episode(
     total, hits, finished, steps = 0.0, 0, False, 0
     if on_step is not None:
         on_step(env, 0)
+    hit_action = None  # the previous action if it hit (the agent's hit memory)
     while steps < max_steps and not finished:
-        obs, reward, finished, _, info = env.step(agent.greedy_action(agent.rows(obs)))
+        action = agent.greedy_action(agent.rows(obs, hit_action))
+        obs, reward, finished, _, info = env.step(action)
+        hit_action = action if info["hit"] else None
         steps += 1
         total += reward
         hits += bool(info["hit"])

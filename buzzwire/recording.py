@@ -70,6 +70,7 @@ def record_validation(
         rec.log(f"{world}/wire", rr.LineStrips2D([env.wire], radii=env.config.thickness, colors=[WIRE_RGB]), static=True)
         rec.log(f"{world}/walls", rr.Points2D(env.walls, radii=env.config.thickness, colors=[WALL_RGB]), static=True)
         finished, hit, reward = False, False, 0.0
+        hit_action = None  # the previous action if it hit (the agent's hit memory)
         for step in range(max_steps + 1):
             last = finished or step == max_steps
             if step % every == 0 or last:
@@ -83,7 +84,9 @@ def record_validation(
                 rec.log(f"reward/episode_{k}", rr.Scalars(reward))
             if last:
                 break
-            obs, reward, finished, _, info = env.step(agent.greedy_action(agent.rows(obs)))
+            action = agent.greedy_action(agent.rows(obs, hit_action))
+            obs, reward, finished, _, info = env.step(action)
             hit = bool(info["hit"])
+            hit_action = action if hit else None
     rec.flush()
     rec.disconnect()

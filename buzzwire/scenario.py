@@ -134,6 +134,8 @@ class LearnerSection(_Frozen):
     """Never take the 9 actions that move backwards (-u, Table C.4 rows with i_u = 0): see docs/buzzwire-training.md."""
     exclude_diagonal: bool = False
     """Never take the 12 combined translations (u and w both nonzero, Table C.4's 1/sqrt(2) moves)."""
+    hit_memory: bool = False
+    """After a hit, the state also holds the action that hit (one extra row per action): see docs/buzzwire-training.md."""
     initial_q: float = 0.0
     """Initial value of every theta entry, divided by the number of tilings (Q at start)."""
     average_start: int | None = Field(None, ge=0)

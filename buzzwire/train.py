@@ -110,6 +110,7 @@ def make_agent(scenario: Scenario, sizes: tuple[int, ...]) -> TiledGQAgent:
         initial_q=learner.initial_q,
         tiling_name=learner.tiling,
         excluded_actions=excluded_actions(learner.exclude_noop, learner.exclude_backward, learner.exclude_diagonal),
+        hit_memory=learner.hit_memory,
     )
 
 
@@ -185,7 +186,7 @@ def train_steps(
         if finished:
             agent.learn(rows, action, reward, rho, None, None)
         else:
-            next_rows = agent.rows(obs)
+            next_rows = agent.rows(obs, action if info["hit"] else None)
             next_q = agent.q_values(next_rows)
             agent.learn(rows, action, reward, rho, next_rows, next_q)
             rows, q = next_rows, agent.q_values(next_rows)  # q after the update

@@ -149,3 +149,54 @@ def test_excluded_actions_survive_the_weights_file(tmp_path):
     agent.save(tmp_path / "w.npz")
     loaded, _ = TiledGQAgent.load(tmp_path / "w.npz")
     assert loaded.excluded_actions == (13,) and loaded.actions == agent.actions
+
+
+def test_hit_memory_adds_one_row_per_action_after_a_hit_only():
+    agent = make(tiling="joint", hit_memory=True)  # joint: 10 * 10 * 12 = 1200 rows, then 27 memory rows
+    assert agent.tiler.n_rows == 1200 and agent.learner.n_features == (1200 + 27) * 27
+    obs = np.zeros(50, dtype=np.int8)
+    obs[[4, 9 + 4, 18 + 10, 39 + 5]] = 1  # d_BD 4, d_AC 4, theta 10, phi 5
+    base = agent.rows(obs)
+    assert base == [(4 * 10 + 4) * 12 + 5]
+    assert agent.rows(obs, hit_action=None) == base
+    assert agent.rows(obs, hit_action=15) == [*base, 1200 + 15]
+    assert make(tiling="joint").rows(obs, hit_action=15) == base  # without hit_memory the argument is ignored
+
+
+def test_hit_memory_update_by_hand():
+    agent = make(tiling="joint", hit_memory=True)  # one tiling: alpha 0.4 for each active feature
+    s = agent.tiler.rows((4, 4, 0, 5))
+    after = [*s, 1200 + 15]  # the same observation after action 15 hit (prev_pos: the pose is unchanged)
+    # step 1: s --15--> hit, r = -100, rho = 1, next Q all 0 (tied): delta = -100; theta[s, 15] = -40
+    agent.learn(s, 15, -100.0, 1.0, after, agent.q_values(after))
+    theta = agent.learner.theta.reshape(-1, 27)
+    assert theta[s[0], 15] == pytest.approx(-40.0)
+    # step 2: after --15--> hit again, r = -100, rho = 1; Q(after, .) = theta[s] + theta[memory 15]:
+    # Q(after, 15) = -40, all others 0 (tied greedy, 26 of them): phi_bar value 0.
+    # delta = -100 - (-40) = -60; trace e = 0.45 on (s, 15) + 1 on (s, 15) + 1 on (memory 15, 15)
+    q_after = agent.q_values(after)
+    assert q_after[15] == pytest.approx(-40.0) and max(q_after) == 0.0
+    agent.learn(after, 15, -100.0, 1.0, after, q_after)
+    assert theta[s[0], 15] == pytest.approx(-40.0 + 0.4 * -60.0 * 1.45)
+    assert theta[1200 + 15, 15] == pytest.approx(0.4 * -60.0)
+    assert np.count_nonzero(theta) == 2
+
+
+def test_hit_memory_survives_the_weights_file_and_old_files_load_without_it(tmp_path):
+    agent = make(tiling="joint", hit_memory=True)
+    agent.learner.theta[:] = np.random.default_rng(4).normal(size=agent.learner.n_features)
+    agent.save(tmp_path / "w.npz")
+    loaded, _ = TiledGQAgent.load(tmp_path / "w.npz")
+    assert loaded.hit_memory and np.array_equal(loaded.learner.theta, agent.learner.theta)
+    plain = make(tiling="joint")
+    plain.save(tmp_path / "plain.npz")
+    data = dict(np.load(tmp_path / "plain.npz"))
+    del data["hit_memory"]  # a file written before the key existed
+    np.savez(tmp_path / "old.npz", **data)
+    assert not TiledGQAgent.load(tmp_path / "old.npz")[0].hit_memory
+
+
+def test_hit_memory_rows_start_at_zero_so_initial_q_is_kept_after_a_hit():
+    agent = make(tiling="joint_pairs", hit_memory=True, initial_q=100.0)  # 4 tilings: 25 each
+    rows = agent.tiler.rows((4, 4, 0, 5))
+    assert agent.q_values([*rows, agent.tiler.n_rows + 3]) == pytest.approx([100.0] * N_ACTIONS)

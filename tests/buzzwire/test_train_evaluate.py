@@ -78,3 +78,21 @@ def test_load_wire_file_refuses_pickles_and_missing_files(tmp_path):
         load_wire_file(tmp_path / "obj.npy")
     with pytest.raises(ValueError, match="no such file"):
         load_wire_file(tmp_path / "missing.npy")
+
+
+def test_hit_memory_agent_hits_once_then_takes_another_action():
+    # 'always back' (action 10) again, but the memory row of action 10 makes it the worst action
+    # right after it hit: hit, then the next best (forward, 16), then back again (free: one step), ...
+    env = BuzzWireEnv()
+    agent = TiledGQAgent(
+        FeatureTiler.named("joint", env.config.feature_sizes), alpha=0.1, eta=0.0, gamma=0.9, lam=0.0, hit_memory=True
+    )
+    theta = agent.learner.theta.reshape(-1, 27)
+    theta[:1200, 10] = 2.0
+    theta[:1200, FORWARD] = 1.0
+    theta[1200 + 10, 10] = -5.0  # after a hit with action 10: Q(10) = -3 < Q(16) = 1
+    seen = []
+    result = run_episode(env, agent, STRAIGHT, max_steps=6, on_step=lambda e, s: seen.append(e.pose[0]))
+    # x: start 0; back -> -1; back hits (stays -1); forward -> 0; back -> -1; back hits; forward -> 0
+    assert seen == pytest.approx([0.0, -1.0, -1.0, 0.0, -1.0, -1.0, 0.0])
+    assert result == EpisodeResult(length=6, episode_return=-200.0, finished=False, hits=2)

@@ -88,3 +88,35 @@ def test_exclude_backward_leaves_the_17_forward_and_sideways_moves():
     agent.act = recording_act
     train_steps(make_env(sc), agent, sc, np.random.default_rng(2), on_interval=lambda s, e: None, log=TrainingLog())
     assert len(taken) == 1000 and set(taken) <= set(agent.actions) and len(set(taken)) == 17  # epsilon 1 -> 0.05: all tried
+
+
+def test_hit_memory_row_follows_exactly_the_steps_that_hit():
+    sc = scenario(seed=5)
+    sc = sc.model_copy(update={"learner": sc.learner.model_copy(update={"hit_memory": True})})
+    env = make_env(sc)
+    agent = make_agent(sc, env.config.feature_sizes)
+    assert agent.hit_memory
+    steps = []  # (action, hit) of every step, and the rows the learner saw next
+    step, learn = env.step, agent.learn
+
+    def recording_step(action):
+        out = step(action)
+        steps.append([action, out[4]["hit"], out[2]])
+        return out
+
+    def recording_learn(rows, action, reward, rho, next_rows, next_q):
+        steps[-1].append(next_rows)
+        return learn(rows, action, reward, rho, next_rows, next_q)
+
+    env.step, agent.learn = recording_step, recording_learn
+    train_steps(env, agent, sc, np.random.default_rng(5), on_interval=lambda s, e: None, log=TrainingLog())
+    n_rows = agent.tiler.n_rows
+    hits = 0
+    for action, hit, finished, next_rows in steps:
+        if finished:
+            assert next_rows is None
+            continue
+        memory = [r - n_rows for r in next_rows if r >= n_rows]
+        assert memory == ([action] if hit else [])
+        hits += hit
+    assert hits > 10  # epsilon 1 at the start: plenty of hits to check
