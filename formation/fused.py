@@ -180,6 +180,12 @@ class FusedLoop:
         self.after_physics()
         self.env.cycles += 1
 
+    def run(self, steps: int) -> None:
+        """`step` that many times."""
+        step = self.step
+        for _ in range(steps):
+            step()
+
     def before_physics(self) -> None:
         """Every follower's action, the leader's command, all wheel commands (`_before_physics`)."""
         uniforms, normals = self.uniforms, self.normals

@@ -120,6 +120,9 @@ class Trainer:
             with interrupted:
                 while self.step_count < total:
                     if fused is not None:
+                        quiet = self._quiet_steps(total)  # steps before the next one with anything to do
+                        fused.run(quiet)
+                        self.step_count += quiet
                         fused.step()
                     else:
                         states = self.state_index
@@ -172,6 +175,20 @@ class Trainer:
                   f"`formation run --resume {self.out_dir}`")
             return {}
         return self.finish() if finish else {}
+
+    def _quiet_steps(self, total: int) -> int:
+        """How many steps from now none of the loop's per-step checks can act on: the next step
+        that records, logs (progress bar, ε schedule, Ctrl-C), checkpoints or ends the run is not
+        among them."""
+        run = self.scenario.run
+        intervals = [run.log_interval]
+        if self.recorder is not None:
+            intervals.append(run.record_interval)
+        if run.checkpoint_interval:
+            intervals.append(run.checkpoint_interval)
+        step = self.step_count
+        upcoming = min([total] + [step + interval - step % interval for interval in intervals])
+        return max(upcoming - step - 1, 0)
 
     def _fused(self, actions_norm: np.ndarray) -> FusedLoop | None:
         """The compiled step for this trainer, or None when the scenario needs the modular one."""

@@ -171,3 +171,19 @@ def test_move_into_copies_the_storage_and_keeps_using_it():
     assert not rows[0][0].any()  # the other row is untouched
     with pytest.raises(ValueError, match="C-contiguous float64"):
         learner.move_into(np.zeros(6, np.float32), *(a[0] for a in rows[1:]))
+
+
+def test_quiet_steps_stop_before_every_step_the_loop_acts_on(tmp_path):
+    trainer = Trainer(BUSY.with_overrides({"run.log_interval": 50, "run.checkpoint_interval": 250}), tmp_path,
+                      record=False)
+    expected = {0: 49, 49: 0, 50: 49, 240: 9, 249: 0, 250: 49, 2450: 49, 2490: 9, 2499: 0}
+    for step, quiet in expected.items():
+        trainer.step_count = step
+        assert trainer._quiet_steps(total=2500) == quiet, step
+    trainer.step_count = 10
+    assert trainer._quiet_steps(total=15) == 4  # the run's end comes first
+    recording = Trainer(BUSY.with_overrides({"run.log_interval": 50, "run.record_interval": 30}), tmp_path / "rec",
+                        record=False)
+    recording.recorder = object()  # only its presence matters here
+    recording.step_count = 0
+    assert recording._quiet_steps(total=2500) == 29  # the recording at step 30 comes first
