@@ -1,16 +1,17 @@
-"""The training loop's compiled step: a whole env + learning step in three kernel calls.
+"""The training loop's compiled step: two kernel calls around the physics.
 
 `Trainer.train` (with `fast=True`, the default) steps through `FusedLoop` whenever the scenario
 allows it (`FusedLoop.unsupported` gives the reason when it does not, and the Trainer then uses
-`env.step_arrays` + `GQAgent.act_index` / `learn_index`). One step:
+`env.step_arrays` + `GQAgent.act_index` / `learn_index`). One step (`FusedLoop.step`):
 
-1. `_before_physics`: every follower's ε-greedy action (`learners.kernels.act_all`), the leader's
-   floor readings and line-following command (`leader.leader_wheels`), all wheel commands;
-2. `World.set_wheel_speeds` + `World.step` (Pymunk), contacts → the followers charged (Python);
-3. `_sense`: poses, IR scan, estimator, states, lost counters, episode ends and rewards, into
-   the env's arrays in place; an episode end re-places robots (`FormationEnv._place_behind`,
-   Python, rare) and senses again (`_resense`);
-4. `learners.kernels.learn_all` (every follower's GQ(λ) update) and `metrics.record_row`.
+1. `before_physics` → `_before_physics`: every follower's ε-greedy action (`learners.kernels.act_all`),
+   the leader's floor readings and line-following command (`leader.leader_wheels`), all wheel commands;
+2. `physics`: `World.set_wheel_speeds` + `World.step` (Pymunk), contacts → the followers charged;
+3. `after_physics` → `_after_physics`: poses, IR scan, estimator, states, lost counters, episode
+   ends and rewards into the env's arrays in place (`_sense`), then every follower's GQ(λ) update
+   (`learn_all`) and the metrics row (`metrics.record_row`) (`_learn_and_record`). An episode end
+   returns to Python first: the re-placement (`FormationEnv._place_behind`), `_resense`, then
+   `_learn_and_record` (`_finish_step`).
 
 Every number is the one the modular path computes: the kernels are the ones the env, the leader,
 the agents and the metrics call themselves (tests/perf/test_fused.py runs both paths side by side

@@ -176,7 +176,6 @@ class World:
         self._steps = 0
         self._map_rows()
         self._substep_s = cfg.substep_s
-        self._substep_range = range(cfg.substeps)
         self._substeps = cfg.substeps
         self._half_turn_per_m_s = cfg.control_period_s / (2.0 * cfg.axle_m)
         self._speeds = np.zeros((n, 2))  # the last commanded wheel speeds, unclipped
@@ -265,7 +264,7 @@ class World:
             batch.set_space_bodies(space, _WRITE_FIELDS, self._write_buffer)
             recorder.start_period()
             dt = self._substep_s
-            for _ in self._substep_range:
+            for _ in range(self._substeps):
                 space.step(dt)
             self._read()
         self._steps += 1
