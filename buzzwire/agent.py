@@ -13,11 +13,23 @@ Generator passed to ``act``.
 prev_pos`` a hit leaves the pose, hence the observation, unchanged, so without it a greedy
 policy that hits once repeats the same action until the step limit; with it Q can learn that
 repeating the action that just hit hits again.
+
+``shield`` (a probability, or None): a learned safety filter beside Q. The agent counts, per
+cell of the joint grid d_BD x d_AC x phi (the tiler must contain that tiling) and action, how
+often the action was tried there and how often it hit (:meth:`record_outcome`, called by the
+training loop); an action whose estimated hit probability ``hits / (tries + SHIELD_PRIOR)``
+exceeds ``shield`` is left out of that state's greedy choice and target policy, and so are the
+actions that already hit from the current pose (``pose_hits``, kept by the caller: under
+``prev_pos`` a hit leaves the pose unchanged, so repeating such a move hits again for
+certain); one action always stays. Exploration still
+draws from every allowed action, so the counts keep coming in. Q learns the value of the
+shielded greedy policy; rewards are the env's.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from os import PathLike
 
 import numpy as np
@@ -30,6 +42,34 @@ FORMAT = "buzzwire.TiledGQAgent"
 """Value of the weights file's ``format`` key."""
 FORMAT_VERSION = 1
 """Version of the weights file layout this code reads and writes."""
+SHIELD_PRIOR = 10.0
+"""Pseudo-tries of the shield's hit-probability estimate: one hit in its first try reads 1 / 11."""
+SHIELD_TILING = (0, 1, 3)
+"""The joint grid d_BD x d_AC x phi whose cells the shield counts in."""
+
+
+class StepMemory:
+    """What the agent remembers of its own last steps: the previous action if it hit
+    (``hit_action``, for ``hit_memory``) and the actions that hit from the current pose since
+    the loop last moved (``pose_hits``, for the shield). Reset at every episode start."""
+
+    def __init__(self, pose: tuple[float, ...] | None = None) -> None:
+        self.reset(pose)
+
+    def reset(self, pose: tuple[float, ...] | None) -> None:
+        """Forget everything; ``pose`` is the loop pose at the episode start."""
+        self.hit_action: int | None = None
+        self.pose_hits: list[int] = []
+        self.pose = pose
+
+    def update(self, action: int, hit: bool, pose: tuple[float, ...]) -> None:
+        """After a step: ``action`` taken, whether it ``hit``, the loop ``pose`` now (info["loop_pose"])."""
+        self.hit_action = action if hit else None
+        if pose != self.pose:
+            self.pose_hits = []  # moved (or sent back by another reset_mode): a new pose
+        elif hit:
+            self.pose_hits.append(action)
+        self.pose = pose
 
 
 class TiledGQAgent:
@@ -48,6 +88,7 @@ class TiledGQAgent:
         tiling_name: str = "",
         excluded_actions: tuple[int, ...] = (),
         hit_memory: bool = False,
+        shield: float | None = None,
     ) -> None:
         if any(not 0 <= a < N_ACTIONS for a in excluded_actions) or len(set(excluded_actions)) >= N_ACTIONS:
             raise ValueError(f"excluded_actions must be distinct actions in [0, {N_ACTIONS}) and leave at least one")
@@ -67,6 +108,20 @@ class TiledGQAgent:
         theta[tiler.n_rows * N_ACTIONS :] = 0.0  # the hit-memory rows start neutral: Q(s) = initial_q after a hit too
         self.learner = GQLambda(n_features, alpha / self.n_tilings, eta, theta=theta)
         self._ones = [1.0] * self.n_tilings
+        self.shield = None if shield is None else float(shield)
+        """Hit-probability threshold of the safety filter (None = off)."""
+        if self.shield is not None:
+            if not 0.0 < self.shield < 1.0:
+                raise ValueError(f"shield must be a probability in (0, 1), got {shield}")
+            if SHIELD_TILING not in tiler.tilings:
+                raise ValueError(f"shield needs the joint tiling {SHIELD_TILING} (d_BD x d_AC x phi) among the tilings")
+        joint = tiler.tilings.index(SHIELD_TILING) if SHIELD_TILING in tiler.tilings else None
+        self._shield_tiling = joint
+        cells = tiler.tiling_sizes[joint] if joint is not None and self.shield is not None else 0
+        self.shield_tries = np.zeros((cells, N_ACTIONS))
+        """Shield counts: how often each action was tried in each joint cell."""
+        self.shield_hits = np.zeros((cells, N_ACTIONS))
+        """Shield counts: how often that try hit."""
 
     # -- values and actions -----------------------------------------------------------------
     def rows(self, observation: np.ndarray, hit_action: int | None = None) -> list[int]:
@@ -77,8 +132,10 @@ class TiledGQAgent:
             rows.append(self.tiler.n_rows + hit_action)
         return rows
 
-    def q_values(self, rows: list[int]) -> list[float]:
-        """Q(s, a) for all actions of the state with these active rows (-inf for excluded actions)."""
+    def q_values(self, rows: list[int], pose_hits: Sequence[int] = ()) -> list[float]:
+        """Q(s, a) for all actions of the state with these active rows (-inf for excluded and
+        shielded actions); ``pose_hits``: the actions that hit from this same pose since the
+        loop last moved (the shield leaves them out; ignored without a shield)."""
         theta = self.learner.theta  # read each call: assigning learner.theta replaces the array
         if len(rows) == 1:
             start = rows[0] * N_ACTIONS
@@ -87,11 +144,41 @@ class TiledGQAgent:
             q = theta.reshape(-1, N_ACTIONS)[rows].sum(axis=0).tolist()
         for a in self.excluded_actions:
             q[a] = -math.inf  # never greedy, never in phi_bar
+        if self.shield is not None:
+            for a in self.shielded_actions(rows, pose_hits):
+                q[a] = -math.inf
         return q
 
-    def greedy_action(self, rows: list[int]) -> int:
+    # -- the shield -------------------------------------------------------------------------
+    def _shield_cell(self, rows: list[int]) -> int:
+        return rows[self._shield_tiling] - self.tiler.offsets[self._shield_tiling]
+
+    def hit_probabilities(self, rows: list[int]) -> np.ndarray:
+        """The shield's estimated hit probability of every action in this state's joint cell."""
+        cell = self._shield_cell(rows)
+        return self.shield_hits[cell] / (self.shield_tries[cell] + SHIELD_PRIOR)
+
+    def shielded_actions(self, rows: list[int], pose_hits: Sequence[int] = ()) -> list[int]:
+        """Allowed actions the shield leaves out here: estimated hit probability above ``shield``,
+        and those that already hit from this pose; never all of them (the safest untried one
+        stays, else the safest)."""
+        p = self.hit_probabilities(rows)
+        out = [a for a in self.actions if p[a] > self.shield or a in pose_hits]
+        if len(out) == len(self.actions):
+            untried = [a for a in self.actions if a not in pose_hits] or self.actions
+            out.remove(min(untried, key=lambda a: p[a]))
+        return out
+
+    def record_outcome(self, rows: list[int], action: int, hit: bool) -> None:
+        """Count one try of ``action`` in the state with these rows, and whether it hit (shield only)."""
+        if self.shield is not None:
+            cell = self._shield_cell(rows)
+            self.shield_tries[cell, action] += 1.0
+            self.shield_hits[cell, action] += hit
+
+    def greedy_action(self, rows: list[int], pose_hits: Sequence[int] = ()) -> int:
         """Greedy action, ties to the lowest index (deterministic evaluation)."""
-        q = self.q_values(rows)
+        q = self.q_values(rows, pose_hits)
         return q.index(max(q))
 
     def target_probability(self, ties: list[int], action: int) -> float:
@@ -169,6 +256,9 @@ class TiledGQAgent:
                 n_actions=np.array(N_ACTIONS),
                 excluded_actions=np.array(self.excluded_actions, dtype=np.int64),
                 hit_memory=np.array(self.hit_memory),
+                shield=np.array(np.nan if self.shield is None else self.shield),
+                shield_tries=self.shield_tries,
+                shield_hits=self.shield_hits,
                 alpha=np.array(self.learner.alpha * self.n_tilings),
                 eta=np.array(self.learner.eta),
                 gamma=np.array(self.gamma),
@@ -210,10 +300,24 @@ class TiledGQAgent:
                 tiling_name=name,
                 excluded_actions=tuple(int(a) for a in data["excluded_actions"]),
                 hit_memory="hit_memory" in data.files and bool(data["hit_memory"]),  # absent: written before it existed
+                shield=_optional_float(data, "shield"),
             )
             if data["theta"].shape != agent.learner.theta.shape or data["w"].shape != agent.learner.w.shape:
                 raise ValueError(f"{path}: weights of shape {data['theta'].shape}, expected {agent.learner.theta.shape}")
             agent.learner.theta[:] = data["theta"]
             agent.learner.w[:] = data["w"]
+            if agent.shield is not None:
+                if data["shield_tries"].shape != agent.shield_tries.shape or data["shield_hits"].shape != agent.shield_hits.shape:
+                    raise ValueError(f"{path}: shield counts of shape {data['shield_tries'].shape}, expected {agent.shield_tries.shape}")
+                agent.shield_tries[:] = data["shield_tries"]
+                agent.shield_hits[:] = data["shield_hits"]
             extra = {k.removeprefix("extra."): str(data[k]) for k in data.files if k.startswith("extra.")}
         return agent, extra
+
+
+def _optional_float(data: np.lib.npyio.NpzFile, key: str) -> float | None:
+    """A float entry of a weights file that may be absent (older file) or NaN (off): None then."""
+    if key not in data.files:
+        return None
+    value = float(data[key])
+    return None if math.isnan(value) else value

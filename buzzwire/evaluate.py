@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from buzzwire.agent import TiledGQAgent
+from buzzwire.agent import StepMemory, TiledGQAgent
 from buzzwire.env import BuzzWireEnv
 
 
@@ -42,15 +42,15 @@ def run_episode(
     on_step: Callable[[BuzzWireEnv, int], None] | None = None,
 ) -> EpisodeResult:
     """One greedy episode of ``agent`` on ``wire`` (``env`` must use the feature observation)."""
-    obs, _ = env.reset(options={"wire": wire})
+    obs, info = env.reset(options={"wire": wire})
     total, hits, finished, steps = 0.0, 0, False, 0
     if on_step is not None:
         on_step(env, 0)
-    hit_action = None  # the previous action if it hit (the agent's hit memory)
+    memory = StepMemory(info["loop_pose"])  # the agent's own last hits (hit memory, shield)
     while steps < max_steps and not finished:
-        action = agent.greedy_action(agent.rows(obs, hit_action))
+        action = agent.greedy_action(agent.rows(obs, memory.hit_action), memory.pose_hits)
         obs, reward, finished, _, info = env.step(action)
-        hit_action = action if info["hit"] else None
+        memory.update(action, info["hit"], info["loop_pose"])
         steps += 1
         total += reward
         hits += bool(info["hit"])

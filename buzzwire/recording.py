@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from buzzwire.agent import TiledGQAgent
+from buzzwire.agent import StepMemory, TiledGQAgent
 from buzzwire.env import BuzzWireEnv
 from buzzwire.tiling import BLOCK_NAMES, block_values
 
@@ -66,11 +66,11 @@ def record_validation(
     sizes = env.config.feature_sizes
     for k, wire in enumerate(wires):
         world = f"world/episode_{k}"
-        obs, _ = env.reset(options={"wire": wire})
+        obs, info = env.reset(options={"wire": wire})
         rec.log(f"{world}/wire", rr.LineStrips2D([env.wire], radii=env.config.thickness, colors=[WIRE_RGB]), static=True)
         rec.log(f"{world}/walls", rr.Points2D(env.walls, radii=env.config.thickness, colors=[WALL_RGB]), static=True)
         finished, hit, reward = False, False, 0.0
-        hit_action = None  # the previous action if it hit (the agent's hit memory)
+        memory = StepMemory(info["loop_pose"])  # the agent's own last hits (hit memory, shield)
         for step in range(max_steps + 1):
             last = finished or step == max_steps
             if step % every == 0 or last:
@@ -84,9 +84,9 @@ def record_validation(
                 rec.log(f"reward/episode_{k}", rr.Scalars(reward))
             if last:
                 break
-            action = agent.greedy_action(agent.rows(obs, hit_action))
+            action = agent.greedy_action(agent.rows(obs, memory.hit_action), memory.pose_hits)
             obs, reward, finished, _, info = env.step(action)
             hit = bool(info["hit"])
-            hit_action = action if hit else None
+            memory.update(action, hit, info["loop_pose"])
     rec.flush()
     rec.disconnect()

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from buzzwire.agent import TiledGQAgent
+from buzzwire.agent import StepMemory, TiledGQAgent
 from buzzwire.averaging import IterateAverage
 from buzzwire.env import BuzzWireEnv
 from buzzwire.evaluate import EpisodeResult, evaluate, summarise
@@ -111,6 +111,7 @@ def make_agent(scenario: Scenario, sizes: tuple[int, ...]) -> TiledGQAgent:
         tiling_name=learner.tiling,
         excluded_actions=excluded_actions(learner.exclude_noop, learner.exclude_backward, learner.exclude_diagonal),
         hit_memory=learner.hit_memory,
+        shield=learner.shield,
     )
 
 
@@ -167,13 +168,15 @@ def train_steps(
     ``average.update(step, theta)`` after every step's update if given."""
     run, learner = scenario.run, scenario.learner
     max_steps, interval = run.max_episode_steps, run.validation_interval
-    obs, _ = env.reset(seed=run.seed)
+    obs, info = env.reset(seed=run.seed)
     agent.reset_episode()
+    memory = StepMemory(info["loop_pose"])  # the agent's own last hits (hit memory, shield)
     rows = agent.rows(obs)
     q = agent.q_values(rows)
     length, total, hits = 0, 0.0, 0
     epsilon = learner.epsilon(0)
     decaying_alpha = learner.alpha_end is not None
+    hit_shift = 0.0 if learner.hit_reward is None else learner.hit_reward - env.config.reward_hit
     for step in range(1, run.steps + 1):
         epsilon = learner.epsilon(step - 1)
         if decaying_alpha:
@@ -183,19 +186,23 @@ def train_steps(
         length += 1
         total += reward
         hits += info["hit"]
+        agent.record_outcome(rows, action, info["hit"])
+        memory.update(action, info["hit"], info["loop_pose"])
+        learned = reward + hit_shift if info["hit"] else reward  # the learner's own hit cost
         if finished:
-            agent.learn(rows, action, reward, rho, None, None)
+            agent.learn(rows, action, learned, rho, None, None)
         else:
-            next_rows = agent.rows(obs, action if info["hit"] else None)
-            next_q = agent.q_values(next_rows)
-            agent.learn(rows, action, reward, rho, next_rows, next_q)
-            rows, q = next_rows, agent.q_values(next_rows)  # q after the update
+            next_rows = agent.rows(obs, memory.hit_action)
+            next_q = agent.q_values(next_rows, memory.pose_hits)
+            agent.learn(rows, action, learned, rho, next_rows, next_q)
+            rows, q = next_rows, agent.q_values(next_rows, memory.pose_hits)  # q after the update
         if average is not None:
             average.update(step, agent.learner.theta)
         if finished or length >= max_steps:
             log.window.append(EpisodeResult(length, total, finished, hits))
-            obs, _ = env.reset()
+            obs, info = env.reset()
             agent.reset_episode()
+            memory.reset(info["loop_pose"])
             rows = agent.rows(obs)
             q = agent.q_values(rows)
             length, total, hits = 0, 0.0, 0
@@ -236,13 +243,17 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
         log.training.append(window_summary(log.window, step, epsilon))
         log.window.clear()
         greedy.learner.theta = evaluated_theta(agent, average)  # a copy
+        greedy.shield_tries, greedy.shield_hits = agent.shield_tries.copy(), agent.shield_hits.copy()
         summary = {"step": step, **summarise(evaluate(eval_env, greedy, wires, max_steps=max_steps))}
         log.validation.append(summary)
         if selection:
             chosen = {"step": step, **summarise(evaluate(eval_env, greedy, selection, max_steps=max_steps))}
             log.selection.append(chosen)
             if not best or selection_score(chosen) > selection_score(best["selection"]):
-                best.update(selection=chosen, validation=summary, theta=greedy.learner.theta.copy(), w=agent.learner.w.copy())
+                best.update(
+                    selection=chosen, validation=summary, theta=greedy.learner.theta.copy(), w=agent.learner.w.copy(),
+                    shield=(greedy.shield_tries, greedy.shield_hits),
+                )
         eval_seconds += time.perf_counter() - t0
         bar.set_postfix(val_finish=f"{summary['finish_rate']:.2f}", val_hits=summary["hits"])
 
@@ -253,6 +264,7 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
     if best:
         greedy.learner.theta = best["theta"]
         greedy.learner.w = best["w"]
+        greedy.shield_tries, greedy.shield_hits = best["shield"]
         final = best["validation"]
     wall = time.perf_counter() - started
     cpu = time.process_time() - cpu_started

@@ -120,3 +120,30 @@ def test_hit_memory_row_follows_exactly_the_steps_that_hit():
         assert memory == ([action] if hit else [])
         hits += hit
     assert hits > 10  # epsilon 1 at the start: plenty of hits to check
+
+
+def test_hit_reward_replaces_the_env_hit_reward_in_the_learner_only():
+    sc = scenario(seed=6)
+    sc = sc.model_copy(update={"learner": sc.learner.model_copy(update={"hit_reward": -2500.0})})
+    env = make_env(sc)
+    agent = make_agent(sc, env.config.feature_sizes)
+    seen = []  # (env reward, hit, learned reward) of every step
+    step, learn = env.step, agent.learn
+
+    def recording_step(action):
+        out = step(action)
+        seen.append([out[1], out[4]["hit"]])
+        return out
+
+    def recording_learn(rows, action, reward, rho, next_rows, next_q):
+        seen[-1].append(reward)
+        return learn(rows, action, reward, rho, next_rows, next_q)
+
+    env.step, agent.learn = recording_step, recording_learn
+    log = TrainingLog()
+    train_steps(env, agent, sc, np.random.default_rng(6), on_interval=lambda s, e: None, log=log)
+    hits = [(r, learned) for r, hit, learned in seen if hit]
+    assert len(hits) > 10 and {r for r, _ in hits} == {-100.0} and {x for _, x in hits} == {-2500.0}
+    assert all(learned == r for r, hit, learned in seen if not hit)
+    # the logged returns are the env's: the episodes' totals add up the env rewards
+    assert sum(e.episode_return for e in log.window) == sum(r for r, _, _ in seen[: sum(e.length for e in log.window)])
