@@ -17,6 +17,9 @@ RESET_MODES = ("prev_pos", "checkpoint", "start")
 OBSERVATIONS = ("features", "image")
 """Observation kinds: the one-hot features, or a camera crop plus the end-effector pose."""
 
+ROI_ENDS = ("last_point", "extended")
+"""Where phi's point I4 is once the wire ends inside the ROI disc (buzzwire.features)."""
+
 
 @dataclass(frozen=True)
 class BuzzWireConfig:
@@ -84,12 +87,17 @@ class BuzzWireConfig:
     """'local': moves along the loop's axes (u, w), eq. 4.2; 'global': moves along x, y."""
     observation: str = "features"
     """'features' (one-hot MultiBinary) or 'image' (Dict of camera crop and loop pose)."""
+    roi_end: str = "last_point"
+    """Where phi looks once the wire ends inside the disc of radius distance_roi: 'last_point'
+    (the wire's last point) or 'extended' (the last segment continued straight on); not in
+    Table C.3, see buzzwire.features."""
 
     def __post_init__(self) -> None:
         choices = {
             "reset_mode": RESET_MODES,
             "frame": ("local", "global"),
             "observation": OBSERVATIONS,
+            "roi_end": ROI_ENDS,
             "wire_set": WIRE_SETS + tuple(WIRES),
         }
         for name, allowed in choices.items():

@@ -133,6 +133,7 @@ class BuzzWireEnv(gym.Env):
         y_step: float = 1.0,
         frame: str = "local",
         observation: str = "features",
+        roi_end: str = "last_point",
         render_mode: str | None = None,
     ) -> None:
         arguments = locals()  # the keyword arguments, by name, for the validated config
@@ -243,7 +244,7 @@ class BuzzWireEnv(gym.Env):
         near = self._grid.around(attempted[0], attempted[1])
         outcome, progress, front, w_front, back, w_back, i4u, i4w, phi = kernels.step_features(
             near.x, near.y, near.n_wire, near.wire_index, near.linked, attempted[0], attempted[1], attempted[2],
-            cfg.diameter, cfg.length, self._r2, self._grid_r2, cfg.distance_roi,
+            cfg.diameter, cfg.length, self._r2, self._grid_r2, cfg.distance_roi, cfg.roi_end == "extended",
         )  # = _hits, then _observe (tests/buzzwire/test_kernels.py)
         hit = outcome == kernels.HIT
         if outcome == kernels.NO_HIT:
@@ -322,6 +323,7 @@ class BuzzWireEnv(gym.Env):
             distance_roi=cfg.distance_roi,
             linked=linked,
             r2=r2,
+            roi_end=cfg.roi_end,
         )
         return progress, features
 

@@ -20,7 +20,10 @@ Definitions (d = diameter, t = length, rho = distance_roi):
   I4 is where the wire, followed forward from i_k, first leaves the disc of radius rho around
   the loop centre (first segment j >= i_k with |p_j| < rho <= |p_j+1|, interpolated exactly on
   the circle). If p_ik is already outside the disc, I4 = p_ik; if the wire ends inside the
-  disc, I4 = the wire's last point.
+  disc, I4 = the wire's last point (``roi_end='last_point'``, the default) or, with
+  ``roi_end='extended'``, the point where the wire's last segment, continued straight on,
+  leaves the disc (so phi keeps reading the wire's direction up to the end, instead of the
+  direction of a point that comes ever closer and swings with the loop's lateral offset).
 
 Encodings: ``line_bin = clip(floor(dist / d * n_line), 0, n_line - 1)``;
 ``circle_bin = floor((theta + pi) / (2 pi) * n_circle) mod n_circle``;
@@ -99,11 +102,12 @@ def roi_point(
     radius: float,
     progress: int,
     r2: np.ndarray | None = None,
+    extend: bool = False,
 ) -> tuple[float, float]:
     """I4: where the wire, followed forward from wire index ``progress``, leaves the disc of ``radius``.
 
-    ``progress`` must be one of ``index``; ``r2`` (optional) is u**2 + w**2. See the module
-    docstring for the two fallbacks.
+    ``progress`` must be one of ``index``; ``r2`` (optional) is u**2 + w**2; ``extend``: the
+    ``roi_end='extended'`` fallback. See the module docstring for the fallbacks.
     """
     if r2 is None:
         r2 = u * u + w * w
@@ -115,7 +119,13 @@ def roi_point(
     leaving = (outside[1:] > outside[:-1]) & linked[start:]
     found = leaving.nonzero()[0]
     if found.size == 0:
-        return float(u[-1]), float(w[-1])
+        if not (extend and len(u) >= 2 and linked[-1] and r2[-1] < rho2):
+            return float(u[-1]), float(w[-1])
+        u0, w0, du, dw = u[-1], w[-1], u[-1] - u[-2], w[-1] - w[-2]  # the last segment, continued
+        qa = du * du + dw * dw
+        qb = 2.0 * (u0 * du + w0 * dw)
+        s = (-qb + math.sqrt(qb * qb - 4.0 * qa * (r2[-1] - rho2))) / (2.0 * qa)
+        return float(u0 + s * du), float(w0 + s * dw)
     k = start + int(found[0])
     u0, w0, du, dw = u[k], w[k], u[k + 1] - u[k], w[k + 1] - w[k]
     # |p0 + s (p1 - p0)|^2 = rho^2 with |p0| < rho <= |p1|: the root in (0, 1].
@@ -138,6 +148,7 @@ def loop_features(
     distance_roi: float,
     linked: np.ndarray | None = None,
     r2: np.ndarray | None = None,
+    roi_end: str = "last_point",
 ) -> LoopFeatures:
     """Raw features of a loop whose frame gives the wire points (u, w); see the module docstring.
 
@@ -152,7 +163,7 @@ def loop_features(
     # the compiled forms of edge_crossing and roi_point (buzzwire.kernels; equal, tested)
     front, w_front = kernels.edge_crossing(u, w, index, linked, length / 2.0, half_d, progress)
     back, w_back = kernels.edge_crossing(u, w, index, linked, -length / 2.0, half_d, progress)
-    i4 = kernels.roi_point(u, w, index, linked, distance_roi, progress, r2)
+    i4 = kernels.roi_point(u, w, index, linked, distance_roi, progress, r2, roi_end == "extended")
     phi = min(max(math.atan2(i4[1], i4[0]), -math.pi / 2.0), math.pi / 2.0)
     return LoopFeatures(
         d_bd=half_d - w_front if front else None,

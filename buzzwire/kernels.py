@@ -34,9 +34,10 @@ def edge_crossing(u, w, index, linked, u_edge, half_width, progress):
 
 
 @kernel
-def roi_point(u, w, index, linked, radius, progress, r2):
+def roi_point(u, w, index, linked, radius, progress, r2, extend):
     """`features.roi_point`: where the wire, followed forward from wire index `progress`, first
-    leaves the disc of `radius` (the point itself if already outside; the last point if never)."""
+    leaves the disc of `radius` (the point itself if already outside; if never, the last point,
+    or with `extend` where the last segment's straight continuation leaves it)."""
     rho2 = radius * radius
     start = 0
     while start < index.shape[0] and index[start] < progress:  # searchsorted, side="left"
@@ -51,7 +52,15 @@ def roi_point(u, w, index, linked, radius, progress, r2):
             qc = r2[k] - rho2
             s = (-qb + math.sqrt(qb * qb - 4.0 * qa * qc)) / (2.0 * qa)
             return u0 + s * du, w0 + s * dw
-    return u[u.shape[0] - 1], w[w.shape[0] - 1]
+    last = u.shape[0] - 1
+    if extend and last >= 1 and linked[last - 1] and r2[last] < rho2:
+        u0, w0, du, dw = u[last], w[last], u[last] - u[last - 1], w[last] - w[last - 1]
+        qa = du * du + dw * dw
+        qb = 2.0 * (u0 * du + w0 * dw)
+        qc = r2[last] - rho2
+        s = (-qb + math.sqrt(qb * qb - 4.0 * qa * qc)) / (2.0 * qa)
+        return u0 + s * du, w0 + s * dw
+    return u[last], w[last]
 
 
 @kernel
@@ -113,7 +122,7 @@ env's `_observe` falls back to the whole wire)."""
 
 @kernel
 def step_features(near_x, near_y, n_wire, index, linked, x, y, theta, diameter, length, r2_limit, grid_r2,
-                  distance_roi):
+                  distance_roi, extend_end):
     """`BuzzWireEnv.step`'s geometry for an attempted pose in one call, on the points of its
     neighbourhood (wire points first): the hit test, then the progress index and the raw
     features, as `_local`, `_hits`, `_observe` and `features.loop_features` compute them.
@@ -134,6 +143,6 @@ def step_features(near_x, near_y, n_wire, index, linked, x, y, theta, diameter, 
     half_d = diameter / 2.0
     front, w_front = edge_crossing(u, w, index, linked, length / 2.0, half_d, progress)
     back, w_back = edge_crossing(u, w, index, linked, -length / 2.0, half_d, progress)
-    i4u, i4w = roi_point(u, w, index, linked, distance_roi, progress, r2)
+    i4u, i4w = roi_point(u, w, index, linked, distance_roi, progress, r2, extend_end)
     phi = min(max(math.atan2(i4w, i4u), -math.pi / 2.0), math.pi / 2.0)
     return NO_HIT, progress, front, w_front, back, w_back, i4u, i4w, phi

@@ -92,6 +92,8 @@ class EnvSection(_Frozen):
     """Moves in the loop frame (v3) or the global frame (v1)."""
     observation: Literal["features"] = "features"
     """GQ(lambda) trains on the one-hot features only."""
+    roi_end: Literal["last_point", "extended"] = "last_point"
+    """Where phi looks once the wire ends inside the ROI disc: its last point, or the last segment continued (not in Table C.3)."""
 
     @model_validator(mode="after")
     def _valid_env(self) -> EnvSection:
@@ -134,6 +136,8 @@ class LearnerSection(_Frozen):
     """Never take the 9 actions that move backwards (-u, Table C.4 rows with i_u = 0): see docs/buzzwire-training.md."""
     exclude_diagonal: bool = False
     """Never take the 12 combined translations (u and w both nonzero, Table C.4's 1/sqrt(2) moves)."""
+    exclude_turning_translation: bool = False
+    """Never take the 16 moves that translate and turn at once: with the two above, 5 pure moves are left (forward, sideways, turn)."""
     hit_memory: bool = False
     """After a hit, the state also holds the action that hit (one extra row per action): see docs/buzzwire-training.md."""
     shield: float | None = Field(None, gt=0.0, lt=1.0)

@@ -42,6 +42,10 @@ BACKWARD_ACTIONS = tuple(9 * i_w + i_theta for i_w in range(3) for i_theta in ra
 """Table C.4 rows 9 * i_w + 3 * 0 + i_theta: the nine moves with -u (backwards in the loop frame)."""
 DIAGONAL_ACTIONS = tuple(9 * i_w + 3 * i_u + i_theta for i_w in (0, 2) for i_u in (0, 2) for i_theta in range(3))
 """Table C.4 rows with i_u and i_w both not 1: the twelve combined (1/sqrt(2)) translations."""
+TURNING_TRANSLATIONS = tuple(
+    9 * i_w + 3 * i_u + i_theta for i_w in range(3) for i_u in range(3) for i_theta in (0, 2) if (i_w, i_u) != (1, 1)
+)
+"""Table C.4 rows that translate and turn in one move (i_theta not 1, and i_u or i_w not 1): 16 of them."""
 METRICS_VERSION = 1
 """Version of the metrics.json layout."""
 
@@ -85,9 +89,10 @@ def selection_score(summary: dict[str, Any]) -> tuple[int, int, float]:
     return (summary["finished"], -summary["episodes_with_hits"], summary["mean_return"])
 
 
-def excluded_actions(noop: bool, backward: bool, diagonal: bool = False) -> tuple[int, ...]:
-    """The actions the agent never takes (sorted): the no-op, the backward and/or the diagonal moves."""
-    excluded = set()
+def excluded_actions(noop: bool, backward: bool, diagonal: bool = False, turning_translation: bool = False) -> tuple[int, ...]:
+    """The actions the agent never takes (sorted): the no-op, the backward, the diagonal and/or
+    the turning translations (a translation and a turn in one move)."""
+    excluded = set(TURNING_TRANSLATIONS) if turning_translation else set()
     if noop:
         excluded.add(NOOP_ACTION)
     if backward:
@@ -109,7 +114,9 @@ def make_agent(scenario: Scenario, sizes: tuple[int, ...]) -> TiledGQAgent:
         target_epsilon=learner.target_epsilon,
         initial_q=learner.initial_q,
         tiling_name=learner.tiling,
-        excluded_actions=excluded_actions(learner.exclude_noop, learner.exclude_backward, learner.exclude_diagonal),
+        excluded_actions=excluded_actions(
+            learner.exclude_noop, learner.exclude_backward, learner.exclude_diagonal, learner.exclude_turning_translation
+        ),
         hit_memory=learner.hit_memory,
         shield=learner.shield,
     )

@@ -22,12 +22,13 @@ D, T, RHO = 10.0, 1.0, 5.0
 STRAIGHT = np.column_stack((np.linspace(0.0, 100.0, 1001), np.zeros(1001)))
 
 
-def features_at(pose, wire=STRAIGHT, progress=None):
+def features_at(pose, wire=STRAIGHT, progress=None, roi_end="last_point"):
     u, w = to_loop_frame(wire[:, 0], wire[:, 1], pose)
     index = np.arange(len(wire))
     if progress is None:
         progress = int(np.argmin(u * u + w * w))
-    return loop_features(u, w, index, theta=pose[2], progress=progress, diameter=D, length=T, distance_roi=RHO)
+    return loop_features(u, w, index, theta=pose[2], progress=progress, diameter=D, length=T, distance_roi=RHO,
+                         roi_end=roi_end)
 
 
 def test_centred_loop_on_a_straight_wire():
@@ -82,6 +83,24 @@ def test_wire_leaving_behind_clips_phi_and_end_inside_uses_the_last_point():
     # the wire ends 2 ahead of the centre: I4 is its last point
     f = features_at((98.0, 0.0, 0.0))
     assert f.roi_point == pytest.approx((2.0, 0.0))
+
+
+def test_extended_end_continues_the_last_segment_to_the_circle():
+    # the wire ends 2 ahead and 0.5 to the right: last point (2, -0.5), phi = -14 deg; continued
+    # east it leaves the circle of radius 5 at (sqrt(25 - 0.25), -0.5), phi = -5.7 deg
+    f = features_at((98.0, 0.5, 0.0))
+    assert f.roi_point == pytest.approx((2.0, -0.5))
+    f = features_at((98.0, 0.5, 0.0), roi_end="extended")
+    assert f.roi_point == pytest.approx((math.sqrt(24.75), -0.5))
+    assert f.phi == pytest.approx(math.atan2(-0.5, math.sqrt(24.75)))
+    # a diagonal last segment (heading 45 deg) continued: the point on the circle along it
+    diagonal = np.column_stack((np.linspace(0.0, 10.0, 101), np.linspace(0.0, 10.0, 101)))
+    f = features_at((9.0, 9.0, 0.0), diagonal, roi_end="extended")
+    end = np.array((1.0, 1.0))  # the last point in the loop frame; along (1, 1) / sqrt 2 to radius 5
+    s = -math.sqrt(2.0) + math.sqrt(2.0 + 25.0 - 2.0)
+    assert f.roi_point == pytest.approx(tuple(end + s * np.array((1.0, 1.0)) / math.sqrt(2.0)))
+    # still inside the disc's wire: no difference from the default
+    assert features_at((50.0, 0.5, 0.0), roi_end="extended") == features_at((50.0, 0.5, 0.0))
 
 
 def test_edge_crossing_picks_the_segment_nearest_the_progress_index():

@@ -41,11 +41,13 @@ def test_edge_crossing_kernel_equals_numpy():
     assert seen > 50
 
 
+@pytest.mark.parametrize("extend", [False, True])
 @pytest.mark.parametrize("radius", [3.0, 12.0, 1000.0])
-def test_roi_point_kernel_equals_numpy(radius):
+def test_roi_point_kernel_equals_numpy(radius, extend):
     for _, _, u, w, index, progress in _pieces(200, seed=1):
         linked, r2 = linked_segments(index), u * u + w * w
-        assert kernels.roi_point(u, w, index, linked, radius, progress, r2) == roi_point(u, w, index, linked, radius, progress, r2)
+        got = kernels.roi_point(u, w, index, linked, radius, progress, r2, extend)
+        assert got == roi_point(u, w, index, linked, radius, progress, r2, extend)
 
 
 def test_loop_frame_norms_and_hits_kernels_equal_numpy():
@@ -85,14 +87,15 @@ def test_encode_kernel_equals_the_bins():
         assert np.array_equal(encode(features, diameter=10.0, n_enc_line=9, n_enc_circle=21, n_enc_angle=11, out=np.ones(50, np.int8)), want)
 
 
+@pytest.mark.parametrize("roi_end", ["last_point", "extended"])
 @pytest.mark.parametrize("wire_name", ["validation", "four_left_corners"])
-def test_step_features_kernel_equals_the_env_methods(wire_name):
+def test_step_features_kernel_equals_the_env_methods(wire_name, roi_end):
     """The fused per-step geometry (`kernels.step_features`) against `_hits` and `_observe`, the
     methods `step` used before it, on poses along and off the wire (hits and fall-backs too)."""
     from buzzwire.env import BuzzWireEnv
     from buzzwire.wires import WIRES
 
-    env = BuzzWireEnv()
+    env = BuzzWireEnv(roi_end=roi_end)
     wires = validation_wires(3, seed=5) if wire_name == "validation" else [WIRES["four_left_corners"]()]
     rng = np.random.default_rng(8)
     seen = {kernels.NO_HIT: 0, kernels.HIT: 0, kernels.FALLBACK: 0}
@@ -106,7 +109,7 @@ def test_step_features_kernel_equals_the_env_methods(wire_name):
             near = env._grid.around(pose[0], pose[1])
             outcome, progress, front, w_front, back, w_back, i4u, i4w, phi = kernels.step_features(
                 near.x, near.y, near.n_wire, near.wire_index, near.linked, *pose, cfg.diameter, cfg.length,
-                env._r2, env._grid_r2, cfg.distance_roi)
+                env._r2, env._grid_r2, cfg.distance_roi, roi_end == "extended")
             seen[outcome] += 1
             assert (outcome == kernels.HIT) == env._hits(pose)
             if outcome == kernels.NO_HIT:

@@ -73,6 +73,15 @@ def test_exclude_backward_leaves_the_17_forward_and_sideways_moves():
     kept = [a for a in range(27) if a not in excluded_actions(True, True, True)]
     assert kept == [3, 4, 5, 12, 14, 15, 16, 17, 21, 22, 23]
     assert {action_signs(a)[:2] for a in kept} == {(0, -1), (0, 0), (1, 0), (0, 1)}
+    # turning translations: a translation (u or w) and a turn in one move
+    from buzzwire.train import TURNING_TRANSLATIONS
+
+    assert list(TURNING_TRANSLATIONS) == [
+        a for a in range(27) if action_signs(a)[2] != 0 and action_signs(a)[:2] != (0, 0)
+    ] and len(TURNING_TRANSLATIONS) == 16
+    pure = [a for a in range(27) if a not in excluded_actions(True, True, True, True)]
+    assert pure == [4, 12, 14, 16, 22]  # -w, turn -, turn +, +u, +w: one component each
+    assert all(sum(v != 0 for v in action_signs(a)) == 1 for a in pure)
     sc = scenario(seed=2)
     sc = sc.model_copy(update={"learner": sc.learner.model_copy(update={"exclude_backward": True})})
     agent = make_agent(sc, make_env(sc).config.feature_sizes)
