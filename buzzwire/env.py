@@ -46,6 +46,9 @@ class BuzzWireEnv(gym.Env):
     | 18-38 | theta | loop heading in the global (camera) frame                   | rad | (-pi, pi] |
     | 39-49 | phi   | direction, in the loop frame, of the point where the wire ahead leaves the disc of radius distance_roi | rad | [-pi/2, pi/2] |
 
+    (``roi_end``: once the wire ends inside that disc, phi looks at its last point, 'last_point',
+    or along its last segment continued, 'extended'; :mod:`buzzwire.features`.)
+
     A d_BD or d_AC block is all zeros when the wire does not cross that edge (e.g. the back
     edge at the start). ``observation='image'`` (v0, v2): ``Dict(image=Box(0, 255, (obs_ele_h,
     obs_ele_w, 3), uint8), pose=Box((3,), float64))``: an axis-aligned camera crop centred on
@@ -87,7 +90,7 @@ class BuzzWireEnv(gym.Env):
 
     ## Arguments
     Every field of :class:`buzzwire.config.BuzzWireConfig` (Table C.3 names and defaults,
-    plus ``frame`` and ``observation``) and ``render_mode``: 'rgb_array' (camera view of the
+    plus ``frame``, ``observation`` and ``roi_end``) and ``render_mode``: 'rgb_array' (camera view of the
     observation crop with the walls, the wire band and its outline, and the loop outline, 256 px
     on its long side) or
     'full_view' (the whole wire, the loop, its edge and ROI crossings, and the one-hot

@@ -1,4 +1,5 @@
 # Buzz-wire, thesis policy A (with progress reward): App. D env settings, BuzzWire-v3 (local frame, one-hot features).
+# The same learner as scenarios/buzzwire-policy-b.yaml; only reward_progress differs.
 # Train: buzzwire train scenarios/buzzwire-policy-a.yaml   (see docs/buzzwire-training.md)
 env:
   amp_max: 20.0
@@ -8,10 +9,11 @@ env:
   reward_hit: -100.0
   reward_progress: 2000.0
   theta_step: 0.17453292519943295   # pi / 18 (10 degrees)
+  roi_end: extended           # not App. D: once the wire ends inside the phi disc, phi looks along its last segment (docs/buzzwire.md)
   # obs_ele_h/w 256 and obs_pixel_size 1/8 of App. D only matter for the image variants (v0, v2)
 learner:
-  tiling: concat              # the one-hot blocks as linear features, each block with a "no crossing" value
-  alpha: 0.05                 # shared over the 4 tilings (one per block)
+  tiling: singles_joint_pairs # d_BD, d_AC, phi as linear blocks + the joint and pairwise grids; no theta
+  alpha: 0.05                 # shared over the 7 tilings
   alpha_end: 0.005
   alpha_decay_steps: 450000
   eta: 0.0
@@ -22,10 +24,13 @@ learner:
   epsilon_decay_steps: 20000
   target_epsilon: 0.0         # greedy target: Greedy-GQ(lambda)
   exclude_noop: true          # action 13 (0, 0, 0) is never taken
+  exclude_backward: true      # nor the 9 moves with -u
+  exclude_diagonal: true      # nor the combined u + w moves: 11 actions left (forward, sideways, turning)
+  average_start: 250000       # validate, select and save the mean of theta over steps 250 000 ... (Polyak)
 run:
   steps: 500000
   seed: 0
-  validation_interval: 25000
+  validation_interval: 50000   # 10 validation points (each: 100 validation + 100 selection episodes)
   validation_episodes: 100
   keep_best: true             # keep the weights that did best on 100 separate selection wires
   selection_episodes: 100

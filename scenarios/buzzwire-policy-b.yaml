@@ -8,6 +8,7 @@ env:
   reward_hit: -100.0
   reward_progress: 0.0
   theta_step: 0.17453292519943295   # pi / 18 (10 degrees)
+  roi_end: extended           # not App. D: once the wire ends inside the phi disc, phi looks along its last segment (docs/buzzwire.md)
   # obs_ele_h/w 256 and obs_pixel_size 1/8 of App. D only matter for the image variants (v0, v2)
 learner:
   tiling: singles_joint_pairs # d_BD, d_AC, phi as linear blocks + the joint and pairwise grids; no theta

@@ -36,6 +36,14 @@ def test_shipped_policy_scenarios_use_the_appendix_d_settings(policy, progress):
     assert env.theta_step == math.pi / 18
     assert scenario.run.steps <= 500_000
     assert scenario.n_validation == 100
+    assert env.roi_end == "extended"  # the one env setting beyond App. D (docs/buzzwire.md)
+
+
+def test_policy_a_is_policy_b_with_the_progress_reward():
+    a = load_scenario(SCENARIOS / "buzzwire-policy-a.yaml")
+    b = load_scenario(SCENARIOS / "buzzwire-policy-b.yaml")
+    assert a.learner == b.learner and a.run == b.run
+    assert a.env.model_copy(update={"reward_progress": 0.0}) == b.env
 
 
 def test_unknown_key_is_an_error_with_its_line(tmp_path):
