@@ -21,9 +21,8 @@ training loop); an action whose estimated hit probability ``hits / (tries + SHIE
 exceeds ``shield`` is left out of that state's greedy choice and target policy, and so are the
 actions that already hit from the current pose (``pose_hits``, kept by the caller: under
 ``prev_pos`` a hit leaves the pose unchanged, so repeating such a move hits again for
-certain); one action always stays. Exploration still
-draws from every allowed action, so the counts keep coming in. Q learns the value of the
-shielded greedy policy; rewards are the env's.
+certain); one action always stays. Exploration still draws from every allowed action, so the
+counts keep coming in. Q learns the value of the shielded greedy policy; rewards are the env's.
 """
 
 from __future__ import annotations
