@@ -119,19 +119,19 @@ def roi_point(
     leaving = (outside[1:] > outside[:-1]) & linked[start:]
     found = leaving.nonzero()[0]
     if found.size == 0:
-        if not (extend and len(u) >= 2 and linked[-1] and r2[-1] < rho2):
-            return float(u[-1]), float(w[-1])
-        u0, w0, du, dw = u[-1], w[-1], u[-1] - u[-2], w[-1] - w[-2]  # the last segment, continued
-        qa = du * du + dw * dw
-        qb = 2.0 * (u0 * du + w0 * dw)
-        s = (-qb + math.sqrt(qb * qb - 4.0 * qa * (r2[-1] - rho2))) / (2.0 * qa)
-        return float(u0 + s * du), float(w0 + s * dw)
+        if extend and len(u) >= 2 and linked[-1] and r2[-1] < rho2:  # the last segment, continued
+            return _leave_circle(u[-1], w[-1], u[-1] - u[-2], w[-1] - w[-2], r2[-1] - rho2)
+        return float(u[-1]), float(w[-1])
     k = start + int(found[0])
-    u0, w0, du, dw = u[k], w[k], u[k + 1] - u[k], w[k + 1] - w[k]
-    # |p0 + s (p1 - p0)|^2 = rho^2 with |p0| < rho <= |p1|: the root in (0, 1].
+    return _leave_circle(u[k], w[k], u[k + 1] - u[k], w[k + 1] - w[k], r2[k] - rho2)
+
+
+def _leave_circle(u0: float, w0: float, du: float, dw: float, qc: float) -> tuple[float, float]:
+    """Where the ray p0 + s (du, dw), s > 0, leaves the circle, for p0 inside it (qc = |p0|^2 - rho^2 < 0):
+    the positive root of |p0 + s d|^2 = rho^2 (for a segment d = p1 - p0 with p1 on or outside the
+    circle it lies in (0, 1])."""
     qa = du * du + dw * dw
     qb = 2.0 * (u0 * du + w0 * dw)
-    qc = r2[k] - rho2
     s = (-qb + math.sqrt(qb * qb - 4.0 * qa * qc)) / (2.0 * qa)
     return float(u0 + s * du), float(w0 + s * dw)
 

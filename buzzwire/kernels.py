@@ -46,21 +46,21 @@ def roi_point(u, w, index, linked, radius, progress, r2, extend):
         return u[start], w[start]
     for k in range(start, u.shape[0] - 1):
         if linked[k] and r2[k] < rho2 <= r2[k + 1]:
-            u0, w0, du, dw = u[k], w[k], u[k + 1] - u[k], w[k + 1] - w[k]
-            qa = du * du + dw * dw
-            qb = 2.0 * (u0 * du + w0 * dw)
-            qc = r2[k] - rho2
-            s = (-qb + math.sqrt(qb * qb - 4.0 * qa * qc)) / (2.0 * qa)
-            return u0 + s * du, w0 + s * dw
+            return leave_circle(u[k], w[k], u[k + 1] - u[k], w[k + 1] - w[k], r2[k] - rho2)
     last = u.shape[0] - 1
-    if extend and last >= 1 and linked[last - 1] and r2[last] < rho2:
-        u0, w0, du, dw = u[last], w[last], u[last] - u[last - 1], w[last] - w[last - 1]
-        qa = du * du + dw * dw
-        qb = 2.0 * (u0 * du + w0 * dw)
-        qc = r2[last] - rho2
-        s = (-qb + math.sqrt(qb * qb - 4.0 * qa * qc)) / (2.0 * qa)
-        return u0 + s * du, w0 + s * dw
+    if extend and last >= 1 and linked[last - 1] and r2[last] < rho2:  # the last segment, continued
+        return leave_circle(u[last], w[last], u[last] - u[last - 1], w[last] - w[last - 1], r2[last] - rho2)
     return u[last], w[last]
+
+
+@kernel
+def leave_circle(u0, w0, du, dw, qc):
+    """`features._leave_circle`: where the ray p0 + s (du, dw), s > 0, leaves the circle, for p0
+    inside it (qc = |p0|^2 - rho^2 < 0)."""
+    qa = du * du + dw * dw
+    qb = 2.0 * (u0 * du + w0 * dw)
+    s = (-qb + math.sqrt(qb * qb - 4.0 * qa * qc)) / (2.0 * qa)
+    return u0 + s * du, w0 + s * dw
 
 
 @kernel
