@@ -114,9 +114,8 @@ class TiledGQAgent:
                 raise ValueError(f"shield must be a probability in (0, 1), got {shield}")
             if SHIELD_TILING not in tiler.tilings:
                 raise ValueError(f"shield needs the joint tiling {SHIELD_TILING} (d_BD x d_AC x phi) among the tilings")
-        joint = tiler.tilings.index(SHIELD_TILING) if SHIELD_TILING in tiler.tilings else None
-        self._shield_tiling = joint
-        cells = tiler.tiling_sizes[joint] if joint is not None and self.shield is not None else 0
+        self._shield_tiling = tiler.tilings.index(SHIELD_TILING) if self.shield is not None else None
+        cells = 0 if self._shield_tiling is None else tiler.tiling_sizes[self._shield_tiling]
         self.shield_tries = np.zeros((cells, N_ACTIONS))
         """Shield counts: how often each action was tried in each joint cell."""
         self.shield_hits = np.zeros((cells, N_ACTIONS))

@@ -141,7 +141,7 @@ class LearnerSection(_Frozen):
     hit_memory: bool = False
     """After a hit, the state also holds the action that hit (one extra row per action): see docs/buzzwire-training.md."""
     shield: float | None = Field(None, gt=0.0, lt=1.0)
-    """Learned safety filter: leave out of the greedy choice an action whose counted hit rate in its d_BD x d_AC x phi cell exceeds this, and the action that just hit (None = off; docs/buzzwire-training.md)."""
+    """Learned safety filter: leave out of the greedy choice an action whose counted hit rate in its d_BD x d_AC x phi cell exceeds this, and the actions that already hit from the current pose (None = off; docs/buzzwire-training.md)."""
     hit_reward: float | None = Field(None, le=0.0)
     """The reward the learner learns from on a step that hits, in place of the env's reward_hit (None = the env's): a learner-side cost; returns and metrics stay the env's (docs/buzzwire-training.md)."""
     initial_q: float = 0.0
