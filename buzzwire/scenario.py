@@ -144,6 +144,8 @@ class LearnerSection(_Frozen):
     """Learned safety filter: leave out of the greedy choice an action whose counted hit rate in its d_BD x d_AC x phi cell exceeds this, and the actions that already hit from the current pose (None = off; docs/buzzwire-training.md)."""
     hit_reward: float | None = Field(None, le=0.0)
     """The reward the learner learns from on a step that hits, in place of the env's reward_hit (None = the env's): a learner-side cost; returns and metrics stay the env's (docs/buzzwire-training.md)."""
+    hit_terminal: bool = False
+    """The learner treats a hit as the end of its episode (no bootstrap from the pose it stays at, traces cleared); the env goes on as before (docs/buzzwire-training.md)."""
     initial_q: float = 0.0
     """Initial value of every theta entry, divided by the number of tilings (Q at start)."""
     average_start: int | None = Field(None, ge=0)

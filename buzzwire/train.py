@@ -14,7 +14,8 @@ wires, and writes the run folder:
 | `validation.rrd` | rerun recording of a few final validation episodes (recording.py) |
 
 A training episode ends at the finish (gamma = 0) or after ``max_episode_steps`` (a time-out:
-the last update bootstraps, then the traces are reset).
+the last update bootstraps, then the traces are reset). With ``learner.hit_terminal`` the learner
+also treats each hit as terminal (gamma = 0, traces reset) while the env episode goes on.
 """
 
 from __future__ import annotations
@@ -184,6 +185,7 @@ def train_steps(
     epsilon = learner.epsilon(0)
     decaying_alpha = learner.alpha_end is not None
     hit_shift = 0.0 if learner.hit_reward is None else learner.hit_reward - env.config.reward_hit
+    hit_ends = learner.hit_terminal
     for step in range(1, run.steps + 1):
         epsilon = learner.epsilon(step - 1)
         if decaying_alpha:
@@ -196,8 +198,12 @@ def train_steps(
         agent.record_outcome(rows, action, info["hit"])
         memory.update(action, info["hit"], info["loop_pose"])
         learned = reward + hit_shift if info["hit"] else reward  # the learner's own hit cost
-        if finished:
+        if finished or (hit_ends and info["hit"]):
             agent.learn(rows, action, learned, rho, None, None)
+            if not finished:  # hit_terminal: the learner starts afresh from the pose it stayed at
+                agent.reset_episode()
+                rows = agent.rows(obs, memory.hit_action)
+                q = agent.q_values(rows, memory.pose_hits)
         else:
             next_rows = agent.rows(obs, memory.hit_action)
             next_q = agent.q_values(next_rows, memory.pose_hits)

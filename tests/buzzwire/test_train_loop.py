@@ -156,3 +156,40 @@ def test_hit_reward_replaces_the_env_hit_reward_in_the_learner_only():
     assert all(learned == r for r, hit, learned in seen if not hit)
     # the logged returns are the env's: the episodes' totals add up the env rewards
     assert sum(e.episode_return for e in log.window) == sum(r for r, _, _ in seen[: sum(e.length for e in log.window)])
+
+
+def test_hit_terminal_ends_the_learners_episode_at_each_hit_but_not_the_envs():
+    sc = scenario(seed=7, max_episode_steps=50)
+    sc = sc.model_copy(update={"learner": sc.learner.model_copy(update={"hit_terminal": True})})
+    env = make_env(sc)
+    agent = make_agent(sc, env.config.feature_sizes)
+    events = []  # ("step", hit, finished) / ("learn", bootstraps) / ("reset",) in call order
+    step, learn, reset = env.step, agent.learn, agent.reset_episode
+
+    def recording_step(action):
+        out = step(action)
+        events.append(("step", out[4]["hit"], out[2]))
+        return out
+
+    def recording_learn(rows, action, reward, rho, next_rows, next_q):
+        events.append(("learn", next_rows is not None))
+        return learn(rows, action, reward, rho, next_rows, next_q)
+
+    def recording_reset():
+        events.append(("reset",))
+        reset()
+
+    env.step, agent.learn, agent.reset_episode = recording_step, recording_learn, recording_reset
+    log = TrainingLog()
+    train_steps(env, agent, sc, np.random.default_rng(7), on_interval=lambda s, e: None, log=log)
+    steps = [i for i, e in enumerate(events) if e[0] == "step"]
+    hits = 0
+    for i in steps:
+        _, hit, finished = events[i]
+        assert events[i + 1] == ("learn", not (hit or finished))  # a hit learns like the finish: no bootstrap
+        if hit and not finished:
+            assert events[i + 2] == ("reset",)  # ... and clears the traces
+            hits += 1
+    assert hits > 10
+    # the env's episodes go on through the hits: 1000 steps are exactly 20 time-outs of 50 steps
+    assert [r.length for r in log.window] == [50] * 20 and sum(r.hits for r in log.window) == hits
