@@ -189,6 +189,10 @@ class RunSection(_Frozen):
     """Keep the weights of the validation point that did best on the selection wires (not the validation set)."""
     selection_episodes: int = Field(100, ge=1)
     """Number of selection wires (drawn like the validation set, from another seed)."""
+    selection_finalists: int = Field(0, ge=0)
+    """With keep_best: after training, re-score this many best points (ties: the later point) on the selection wires plus selection_final_episodes more, and keep the best of them (0 = off: the best point on the selection wires)."""
+    selection_final_episodes: int = Field(500, ge=1)
+    """Extra selection wires of the final round (the selection set continued)."""
     recorded_episodes: int = Field(3, ge=0)
     """Validation episodes logged to validation.rrd at the final validation."""
     max_episode_steps: int = Field(400, ge=1)

@@ -7,7 +7,7 @@ wires, and writes the run folder:
 
 | file | content |
 |---|---|
-| `weights.npz` | the agent (:meth:`TiledGQAgent.save`, versioned, no pickle), with the scenario JSON; with ``keep_best`` the weights of the validation point that did best on the *selection* wires (another seeded set), else the last; with ``learner.average_start`` a validation point's weights are the iterate average (buzzwire/averaging.py) once it has begun |
+| `weights.npz` | the agent (:meth:`TiledGQAgent.save`, versioned, no pickle), with the scenario JSON; with ``keep_best`` the weights of the validation point that did best on the *selection* wires (another seeded set; with ``run.selection_finalists`` the best of that many finalists on a wider selection set), else the last; with ``learner.average_start`` a validation point's weights are the iterate average (buzzwire/averaging.py) once it has begun |
 | `scenario.json` | the resolved scenario |
 | `metrics.json` | training windows and validations (see :func:`window_summary`), wall time, steps/s |
 | `curves.png` | episode length and mean/max/min return, training and validation (report.py) |
@@ -70,11 +70,12 @@ SELECTION_SEED = VALIDATION_SEED + 1
 """Seed of the selection wires used by keep_best (the validation set uses VALIDATION_SEED)."""
 
 
-def selection_set(scenario: Scenario) -> list[np.ndarray]:
-    """Wires for choosing the kept weights: drawn like the validation set, from SELECTION_SEED."""
+def selection_set(scenario: Scenario, n: int | None = None) -> list[np.ndarray]:
+    """Wires for choosing the kept weights: drawn like the validation set, from SELECTION_SEED;
+    ``n`` (default ``run.selection_episodes``) of them, a shorter set a prefix of a longer one."""
     env = scenario.env
     return validation_wires(
-        scenario.run.selection_episodes,
+        scenario.run.selection_episodes if n is None else n,
         SELECTION_SEED,
         wire_set=env.wire_set if env.wire_set in WIRE_SETS else "switched",
         goal=env.goal,
@@ -88,6 +89,11 @@ def selection_set(scenario: Scenario) -> list[np.ndarray]:
 def selection_score(summary: dict[str, Any]) -> tuple[int, int, float]:
     """Order of merit of a greedy summary: most finished, then fewest episodes with hits, then mean return."""
     return (summary["finished"], -summary["episodes_with_hits"], summary["mean_return"])
+
+
+def finalist_order(point: dict[str, Any]) -> tuple[tuple[int, int, float], int]:
+    """Order of the final selection round: the selection score, then the later step (more averaging)."""
+    return (selection_score(point["selection"]), point["step"])
 
 
 def excluded_actions(noop: bool, backward: bool, diagonal: bool = False, turning_translation: bool = False) -> tuple[int, ...]:
@@ -150,6 +156,8 @@ class TrainingLog:
     """One greedy validation summary per interval."""
     selection: list[dict[str, Any]] = field(default_factory=list)
     """One greedy summary on the selection wires per interval (keep_best only)."""
+    final_selection: list[dict[str, Any]] = field(default_factory=list)
+    """The finalists' summaries on the wider selection set (run.selection_finalists only), by step."""
 
 
 def window_summary(results: list[EpisodeResult], step: int, epsilon: float) -> dict[str, Any]:
@@ -249,6 +257,8 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
     eval_seconds = 0.0
     max_steps = scenario.run.max_episode_steps
     best: dict[str, Any] = {}
+    n_finalists = scenario.run.selection_finalists if selection else 0
+    finalists: list[dict[str, Any]] = []  # the n_finalists best points so far (finalist_order)
 
     def on_interval(step: int, epsilon: float) -> None:
         nonlocal eval_seconds
@@ -262,22 +272,42 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
         if selection:
             chosen = {"step": step, **summarise(evaluate(eval_env, greedy, selection, max_steps=max_steps))}
             log.selection.append(chosen)
+            point = dict(
+                step=step, selection=chosen, validation=summary, theta=greedy.learner.theta.copy(),
+                w=agent.learner.w.copy(), shield=(greedy.shield_tries, greedy.shield_hits),
+            )
             if not best or selection_score(chosen) > selection_score(best["selection"]):
-                best.update(
-                    selection=chosen, validation=summary, theta=greedy.learner.theta.copy(), w=agent.learner.w.copy(),
-                    shield=(greedy.shield_tries, greedy.shield_hits),
-                )
+                best.update(point)
+            if n_finalists:
+                finalists.append(point)
+                finalists.sort(key=finalist_order, reverse=True)
+                del finalists[n_finalists:]
         eval_seconds += time.perf_counter() - t0
         bar.set_postfix(val_finish=f"{summary['finish_rate']:.2f}", val_hits=summary["hits"])
 
+    def use(point: dict[str, Any]) -> None:
+        greedy.learner.theta, greedy.learner.w = point["theta"], point["w"]
+        greedy.shield_tries, greedy.shield_hits = point["shield"]
+
     train_steps(env, agent, scenario, rng, on_interval=on_interval, log=log, on_progress=bar.update, average=average)
     bar.close()
+    if finalists:  # the final round: the finalists on the selection wires and selection_final_episodes more
+        t0 = time.perf_counter()
+        wide = selection_set(scenario, scenario.run.selection_episodes + scenario.run.selection_final_episodes)
+        final_bar = tqdm(total=len(finalists) * len(wide), unit="episode", desc="final selection", disable=not progress,
+                         dynamic_ncols=True)
+        for point in finalists:
+            use(point)
+            point["selection"] = {"step": point["step"], **summarise(evaluate(eval_env, greedy, wide, max_steps=max_steps))}
+            final_bar.update(len(wide))
+        final_bar.close()
+        log.final_selection = sorted((p["selection"] for p in finalists), key=lambda row: row["step"])
+        best = max(finalists, key=finalist_order)
+        eval_seconds += time.perf_counter() - t0
     final = log.validation[-1]
     greedy.learner.w = agent.learner.w
     if best:
-        greedy.learner.theta = best["theta"]
-        greedy.learner.w = best["w"]
-        greedy.shield_tries, greedy.shield_hits = best["shield"]
+        use(best)
         final = best["validation"]
     wall = time.perf_counter() - started
     cpu = time.process_time() - cpu_started
@@ -297,6 +327,7 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
         "training": log.training,
         "validation": log.validation,
         "selection": log.selection,
+        "final_selection": log.final_selection,
         "kept_step": final["step"],
         "averaged_from_step": None if average is None else average.start,
         "final_validation": final,

@@ -42,7 +42,7 @@ def run_dir(tmp_path_factory):
 def test_train_writes_the_run_folder(run_dir):
     assert {p.name for p in run_dir.iterdir()} == {"weights.npz", "scenario.json", "metrics.json", "curves.png", "validation.rrd"}
     metrics = json.loads((run_dir / "metrics.json").read_text())
-    assert metrics["steps"] == 2500 and metrics["seed"] == 7
+    assert metrics["steps"] == 2500 and metrics["seed"] == 7 and metrics["final_selection"] == []  # no final round by default
     assert [row["step"] for row in metrics["validation"]] == [1000, 2000, 2500]  # every interval and the end
     assert all(row["episodes"] == 3 for row in metrics["validation"])
     # 2500 steps of at most 60-step episodes: at least 41 training episodes over the three windows
@@ -122,3 +122,23 @@ def test_set_overrides_are_validated(tmp_path):
         with_overrides(Scenario(), ["learner.gamma=2"])
     with pytest.raises(UsageError, match="percent_sine must be in"):
         with_overrides(Scenario(), ["env.percent_sine=3"])
+
+
+def test_final_selection_round_rescores_the_best_points_on_a_wider_selection_set(tmp_path, capsys):
+    (tmp_path / "tiny.yaml").write_text(SCENARIO.replace("  selection_episodes: 2\n", "  selection_episodes: 2\n  selection_finalists: 2\n  selection_final_episodes: 3\n"))
+    out = tmp_path / "run"
+    assert main(["train", str(tmp_path / "tiny.yaml"), "--steps", "4000", "--seed", "7", "--out", str(out), "--no-progress"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    stage1 = sorted(metrics["selection"], key=lambda r: (selection_score(r), r["step"]), reverse=True)
+    final = metrics["final_selection"]
+    # the two best points of the first round (ties: the later one), re-scored on 2 + 3 wires
+    assert sorted(r["step"] for r in final) == sorted(r["step"] for r in stage1[:2])
+    assert all(r["episodes"] == 5 for r in final)
+    kept = max(final, key=lambda r: (selection_score(r), r["step"]))
+    assert metrics["kept_step"] == kept["step"]
+    assert metrics["final_validation"] == next(r for r in metrics["validation"] if r["step"] == kept["step"])
+    # the kept weights are that point's: eval on the validation wires reproduces its validation
+    capsys.readouterr()
+    summary = eval_json(capsys, str(out))
+    assert {k: summary[k] for k in metrics["final_validation"] if k != "step"} == {
+        k: v for k, v in metrics["final_validation"].items() if k != "step"}
