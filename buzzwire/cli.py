@@ -1,7 +1,7 @@
 """`buzzwire` command line: train a GQ(lambda) agent on the buzz-wire game and evaluate it.
 
     buzzwire train SCENARIO.yaml [--steps N] [--seed S] [--out DIR] [--set SECTION.KEY=VALUE ...] [--no-progress]
-    buzzwire eval RUN_DIR [--wire validation|four_left_corners|FILE.npy] [--json]
+    buzzwire eval RUN_DIR [--wire validation|fresh:N[:SEED]|four_left_corners|FILE.npy] [--json]
 
 Bad input (a scenario error, a missing run folder, a bad wire file) prints one line (or one
 block of file:line:col lines) to stderr and exits with code 2, without a traceback.
@@ -40,7 +40,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     evaluate = sub.add_parser("eval", help="greedy evaluation of a trained run")
     evaluate.add_argument("run_dir", type=Path, help="run folder written by 'buzzwire train'")
-    evaluate.add_argument("--wire", default="validation", help="'validation', 'four_left_corners' or an (n, 2) .npy file")
+    evaluate.add_argument("--wire", default="validation", help="'validation', 'fresh:N[:SEED]' (N new wires drawn like the validation set, seed 4242 by default), 'four_left_corners' or an (n, 2) .npy file")
     evaluate.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 
@@ -94,12 +94,30 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+FRESH_SEED = 4242
+"""Default seed of ``--wire fresh:N`` (neither the validation nor the selection wires' seed)."""
+
+
+def _fresh(choice: str) -> tuple[int, int]:
+    """(n, seed) of ``fresh:N`` or ``fresh:N:SEED``."""
+    parts = choice.split(":")
+    try:
+        if len(parts) not in (2, 3):
+            raise ValueError
+        n, seed = int(parts[1]), int(parts[2]) if len(parts) == 3 else FRESH_SEED
+    except ValueError:
+        raise UsageError(f"--wire fresh:N[:SEED] needs integers, got {choice!r}") from None
+    if n < 1:
+        raise UsageError(f"--wire {choice}: N must be >= 1")
+    return n, seed
+
+
 def _wires(choice: str) -> tuple[str, list[Any] | None]:
-    """(label, wires) for --wire; None wires = the scenario's validation set."""
+    """(label, wires) for --wire; None wires = the scenario's validation set (or fresh wires, drawn in _eval)."""
     from buzzwire.evaluate import load_wire_file
     from buzzwire.wires import WIRES
 
-    if choice == "validation":
+    if choice == "validation" or choice.startswith("fresh:"):
         return choice, None
     if choice in WIRES:
         return choice, [WIRES[choice]()]
@@ -108,19 +126,20 @@ def _wires(choice: str) -> tuple[str, list[Any] | None]:
             return choice, [load_wire_file(choice)]
         except ValueError as error:
             raise UsageError(str(error)) from None
-    raise UsageError(f"--wire must be 'validation', one of {sorted(WIRES)} or a .npy file, got {choice!r}")
+    raise UsageError(f"--wire must be 'validation', 'fresh:N[:SEED]', one of {sorted(WIRES)} or a .npy file, got {choice!r}")
 
 
 def _eval(args: argparse.Namespace) -> int:
     from buzzwire.agent import TiledGQAgent
     from buzzwire.evaluate import evaluate, summarise
     from buzzwire.scenario import Scenario
-    from buzzwire.train import make_env, validation_set
+    from buzzwire.train import make_env, seeded_wires, validation_set
 
     weights = args.run_dir / "weights.npz"
     if not weights.is_file():
         raise UsageError(f"{args.run_dir}: no weights.npz (not a run folder written by 'buzzwire train')")
     label, wires = _wires(args.wire)
+    fresh = _fresh(args.wire) if args.wire.startswith("fresh:") else None
     try:
         agent, extra = TiledGQAgent.load(weights)
         scenario = Scenario.model_validate_json(extra["scenario"])
@@ -129,7 +148,9 @@ def _eval(args: argparse.Namespace) -> int:
     env = make_env(scenario)
     if tuple(env.config.feature_sizes) != agent.tiler.sizes:
         raise UsageError(f"{weights}: feature sizes {agent.tiler.sizes} do not match the env's {env.config.feature_sizes}")
-    if wires is None:
+    if fresh is not None:
+        wires = seeded_wires(scenario, *fresh)
+    elif wires is None:
         wires = validation_set(scenario)
     try:
         summary = summarise(evaluate(env, agent, wires, max_steps=scenario.run.max_episode_steps))
@@ -140,7 +161,8 @@ def _eval(args: argparse.Namespace) -> int:
         print(json.dumps(summary))
     else:
         print(
-            f"{label}: {summary['finished']}/{summary['episodes']} finished ({summary['finish_rate']:.0%}), "
+            f"{label}: {summary['finished']}/{summary['episodes']} finished ({summary['finish_rate']:.0%}, "
+            f"{summary['finished_without_hits']} without a hit), "
             f"{summary['hits']} hits in {summary['episodes_with_hits']} episodes; return mean {summary['mean_return']:.1f}, "
             f"min {summary['min_return']:.1f}, max {summary['max_return']:.1f}; mean length {summary['mean_length']:.1f}"
         )

@@ -76,7 +76,8 @@ def evaluate(
 
 
 def summarise(results: Sequence[EpisodeResult]) -> dict[str, Any]:
-    """episodes, finished, finish_rate, hits, mean/min/max return, mean/min/max length."""
+    """episodes, finished, finished_without_hits, finish_rate, hits, episodes_with_hits,
+    mean/min/max return, mean/min/max length."""
     if not results:
         raise ValueError("no episodes to summarise")
     returns = [r.episode_return for r in results]
@@ -85,6 +86,7 @@ def summarise(results: Sequence[EpisodeResult]) -> dict[str, Any]:
     return {
         "episodes": len(results),
         "finished": finished,
+        "finished_without_hits": sum(r.finished and r.hits == 0 for r in results),
         "finish_rate": finished / len(results),
         "hits": sum(r.hits for r in results),
         "episodes_with_hits": sum(r.hits > 0 for r in results),

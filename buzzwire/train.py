@@ -73,10 +73,15 @@ SELECTION_SEED = VALIDATION_SEED + 1
 def selection_set(scenario: Scenario, n: int | None = None) -> list[np.ndarray]:
     """Wires for choosing the kept weights: drawn like the validation set, from SELECTION_SEED;
     ``n`` (default ``run.selection_episodes``) of them, a shorter set a prefix of a longer one."""
+    return seeded_wires(scenario, scenario.run.selection_episodes if n is None else n, SELECTION_SEED)
+
+
+def seeded_wires(scenario: Scenario, n: int, seed: int) -> list[np.ndarray]:
+    """``n`` wires drawn like the scenario's validation set (its wire parameters) from ``seed``."""
     env = scenario.env
     return validation_wires(
-        scenario.run.selection_episodes if n is None else n,
-        SELECTION_SEED,
+        n,
+        seed,
         wire_set=env.wire_set if env.wire_set in WIRE_SETS else "switched",
         goal=env.goal,
         n_points=env.n_ele_wire,

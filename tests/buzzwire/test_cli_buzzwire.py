@@ -85,6 +85,26 @@ def test_eval_four_left_corners_and_a_user_wire(run_dir, capsys, tmp_path):
     assert "finished" in capsys.readouterr().out
 
 
+def test_eval_on_fresh_wires_draws_them_like_the_validation_set_from_a_seed(run_dir, capsys):
+    from buzzwire.agent import TiledGQAgent
+    from buzzwire.evaluate import evaluate, summarise
+    from buzzwire.scenario import Scenario
+    from buzzwire.train import make_env, seeded_wires, validation_set
+
+    agent, extra = TiledGQAgent.load(run_dir / "weights.npz")
+    scenario = Scenario.model_validate_json(extra["scenario"])
+    for choice, seed in (("fresh:4", 4242), ("fresh:4:11", 11)):
+        summary = eval_json(capsys, str(run_dir), "--wire", choice)
+        wires = seeded_wires(scenario, 4, seed)
+        expected = summarise(evaluate(make_env(scenario), agent, wires, max_steps=scenario.run.max_episode_steps))
+        assert summary == {"wire": choice, **expected}
+        assert not np.array_equal(wires[0], validation_set(scenario)[0])
+    assert not np.array_equal(seeded_wires(scenario, 1, 4242)[0], seeded_wires(scenario, 1, 11)[0])
+    for bad in ("fresh:", "fresh:x", "fresh:0", "fresh:2:3:4"):
+        assert main(["eval", str(run_dir), "--wire", bad]) == 2
+        assert "fresh:" in capsys.readouterr().err
+
+
 def test_bad_wire_file_is_exit_2_with_one_message(run_dir, capsys, tmp_path):
     np.save(tmp_path / "bad.npy", np.ones((4, 2)))
     assert main(["eval", str(run_dir), "--wire", str(tmp_path / "bad.npy")]) == 2

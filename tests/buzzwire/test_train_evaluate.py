@@ -47,6 +47,9 @@ def test_evaluate_calls_back_every_step_and_summarise_by_hand():
     assert summary["mean_length"] == pytest.approx(200.0)
     with pytest.raises(ValueError):
         summarise([])
+    # a finish after a hit (hit memory, shield) is finished but not hit-free
+    mixed = summarise([EpisodeResult(100, 2000.0, True, 0), EpisodeResult(120, 1900.0, True, 1), EpisodeResult(400, -300.0, False, 3)])
+    assert (mixed["finished"], mixed["finished_without_hits"], mixed["episodes_with_hits"]) == (2, 1, 2)
 
 
 def test_load_wire_file_accepts_a_good_wire(tmp_path):
