@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -112,20 +113,26 @@ def _fresh(choice: str) -> tuple[int, int]:
     return n, seed
 
 
-def _wires(choice: str) -> tuple[str, list[Any] | None]:
-    """(label, wires) for --wire; None wires = the scenario's validation set (or fresh wires, drawn in _eval)."""
+def _wires(choice: str) -> Callable[[Any], list[Any]]:
+    """The --wire choice as ``draw(scenario) -> wires``; a bad choice or wire file is a UsageError now."""
     from buzzwire.evaluate import load_wire_file
+    from buzzwire.train import seeded_wires, validation_set
     from buzzwire.wires import WIRES
 
-    if choice == "validation" or choice.startswith("fresh:"):
-        return choice, None
+    if choice == "validation":
+        return validation_set
+    if choice.startswith("fresh:"):
+        n, seed = _fresh(choice)
+        return lambda scenario: seeded_wires(scenario, n, seed)
     if choice in WIRES:
-        return choice, [WIRES[choice]()]
+        named = WIRES[choice]()
+        return lambda scenario: [named]
     if choice.endswith(".npy"):
         try:
-            return choice, [load_wire_file(choice)]
+            wire = load_wire_file(choice)
         except ValueError as error:
             raise UsageError(str(error)) from None
+        return lambda scenario: [wire]
     raise UsageError(f"--wire must be 'validation', 'fresh:N[:SEED]', one of {sorted(WIRES)} or a .npy file, got {choice!r}")
 
 
@@ -133,13 +140,12 @@ def _eval(args: argparse.Namespace) -> int:
     from buzzwire.agent import TiledGQAgent
     from buzzwire.evaluate import evaluate, summarise
     from buzzwire.scenario import Scenario
-    from buzzwire.train import make_env, seeded_wires, validation_set
+    from buzzwire.train import make_env
 
     weights = args.run_dir / "weights.npz"
     if not weights.is_file():
         raise UsageError(f"{args.run_dir}: no weights.npz (not a run folder written by 'buzzwire train')")
-    label, wires = _wires(args.wire)
-    fresh = _fresh(args.wire) if args.wire.startswith("fresh:") else None
+    label, draw = args.wire, _wires(args.wire)
     try:
         agent, extra = TiledGQAgent.load(weights)
         scenario = Scenario.model_validate_json(extra["scenario"])
@@ -148,12 +154,8 @@ def _eval(args: argparse.Namespace) -> int:
     env = make_env(scenario)
     if tuple(env.config.feature_sizes) != agent.tiler.sizes:
         raise UsageError(f"{weights}: feature sizes {agent.tiler.sizes} do not match the env's {env.config.feature_sizes}")
-    if fresh is not None:
-        wires = seeded_wires(scenario, *fresh)
-    elif wires is None:
-        wires = validation_set(scenario)
     try:
-        summary = summarise(evaluate(env, agent, wires, max_steps=scenario.run.max_episode_steps))
+        summary = summarise(evaluate(env, agent, draw(scenario), max_steps=scenario.run.max_episode_steps))
     except ValueError as error:  # e.g. a user wire whose starting pose hits
         raise UsageError(f"{label}: {error}") from None
     summary = {"wire": label, **summary}
