@@ -96,9 +96,10 @@ def selection_score(summary: dict[str, Any]) -> tuple[int, int, float]:
     return (summary["finished"], -summary["episodes_with_hits"], summary["mean_return"])
 
 
-def finalist_order(point: dict[str, Any]) -> tuple[tuple[int, int, float], int]:
-    """Order of the final selection round: the selection score, then the later step (more averaging)."""
-    return (selection_score(point["selection"]), point["step"])
+def finalist_order(point: dict[str, Any]) -> tuple[tuple[int, int, float], int, bool]:
+    """Order of the final selection round: the selection score, then the later step (more averaging),
+    then the average before the raw weights of the same step (``run.selection_raw``)."""
+    return (selection_score(point["selection"]), point["step"], point["weights"] == "average")
 
 
 def excluded_actions(noop: bool, backward: bool, diagonal: bool = False, turning_translation: bool = False) -> tuple[int, ...]:
@@ -161,6 +162,8 @@ class TrainingLog:
     """One greedy validation summary per interval."""
     selection: list[dict[str, Any]] = field(default_factory=list)
     """One greedy summary on the selection wires per interval (keep_best only)."""
+    selection_raw: list[dict[str, Any]] = field(default_factory=list)
+    """The raw theta's summary on the selection wires per interval once the average has begun (run.selection_raw only)."""
     final_selection: list[dict[str, Any]] = field(default_factory=list)
     """The finalists' summaries on the wider selection set (run.selection_finalists only), by step."""
 
@@ -264,31 +267,43 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
     best: dict[str, Any] = {}
     n_finalists = scenario.run.selection_finalists if selection else 0
     finalists: list[dict[str, Any]] = []  # the n_finalists best points so far (finalist_order)
+    kept_weights = "raw"  # what the saved weights are: "average" (the iterate average) or "raw" (the last theta)
 
     def on_interval(step: int, epsilon: float) -> None:
         nonlocal eval_seconds
         t0 = time.perf_counter()
         log.training.append(window_summary(log.window, step, epsilon))
         log.window.clear()
+        nonlocal kept_weights
+        kept_weights = "average" if average is not None and average.value is not None else "raw"
         greedy.learner.theta = evaluated_theta(agent, average)  # a copy
         greedy.shield_tries, greedy.shield_hits = agent.shield_tries.copy(), agent.shield_hits.copy()
         summary = {"step": step, **summarise(evaluate(eval_env, greedy, wires, max_steps=max_steps))}
         log.validation.append(summary)
         if selection:
-            chosen = {"step": step, **summarise(evaluate(eval_env, greedy, selection, max_steps=max_steps))}
-            log.selection.append(chosen)
-            point = dict(
-                step=step, selection=chosen, validation=summary, theta=greedy.learner.theta.copy(),
-                w=agent.learner.w.copy(), shield=(greedy.shield_tries, greedy.shield_hits),
-            )
-            if not best or selection_score(chosen) > selection_score(best["selection"]):
-                best.update(point)
-            if n_finalists:
-                finalists.append(point)
-                finalists.sort(key=finalist_order, reverse=True)
-                del finalists[n_finalists:]
+            candidates = [(kept_weights, greedy.learner.theta, summary)]
+            if scenario.run.selection_raw and kept_weights == "average":  # the raw theta too (not validated)
+                candidates.append(("raw", agent.learner.theta, None))
+            for weights, theta, validation in candidates:
+                greedy.learner.theta = theta  # a copy
+                chosen = {"step": step, "weights": weights,
+                          **summarise(evaluate(eval_env, greedy, selection, max_steps=max_steps))}
+                (log.selection if validation is not None else log.selection_raw).append(chosen)
+                offer(dict(
+                    step=step, weights=weights, selection=chosen, validation=validation, theta=greedy.learner.theta,
+                    w=agent.learner.w.copy(), shield=(greedy.shield_tries, greedy.shield_hits),
+                ))
         eval_seconds += time.perf_counter() - t0
         bar.set_postfix(val_finish=f"{summary['finish_rate']:.2f}", val_hits=summary["hits"])
+
+    def offer(point: dict[str, Any]) -> None:  # a candidate for the kept weights
+        if not best or selection_score(point["selection"]) > selection_score(best["selection"]):
+            best.clear()
+            best.update(point)
+        if n_finalists:
+            finalists.append(point)
+            finalists.sort(key=finalist_order, reverse=True)
+            del finalists[n_finalists:]
 
     def use(point: dict[str, Any]) -> None:
         greedy.learner.theta, greedy.learner.w = point["theta"], point["w"]
@@ -303,17 +318,22 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
                          dynamic_ncols=True)
         for point in finalists:
             use(point)
-            point["selection"] = {"step": point["step"], **summarise(evaluate(eval_env, greedy, wide, max_steps=max_steps))}
+            point["selection"] = {"step": point["step"], "weights": point["weights"],
+                                  **summarise(evaluate(eval_env, greedy, wide, max_steps=max_steps))}
             final_bar.update(len(wide))
         final_bar.close()
-        log.final_selection = sorted((p["selection"] for p in finalists), key=lambda row: row["step"])
+        log.final_selection = sorted((p["selection"] for p in finalists), key=lambda row: (row["step"], row["weights"]))
         best = max(finalists, key=finalist_order)
         eval_seconds += time.perf_counter() - t0
     final = log.validation[-1]
     greedy.learner.w = agent.learner.w
     if best:
         use(best)
-        final = best["validation"]
+        kept_weights, final = best["weights"], best["validation"]
+        if final is None:  # a raw candidate: validated once it is kept
+            t0 = time.perf_counter()
+            final = {"step": best["step"], **summarise(evaluate(eval_env, greedy, wires, max_steps=max_steps))}
+            eval_seconds += time.perf_counter() - t0
     wall = time.perf_counter() - started
     cpu = time.process_time() - cpu_started
     train_seconds = wall - eval_seconds
@@ -332,8 +352,10 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
         "training": log.training,
         "validation": log.validation,
         "selection": log.selection,
+        "selection_raw": log.selection_raw,
         "final_selection": log.final_selection,
         "kept_step": final["step"],
+        "kept_weights": kept_weights,
         "averaged_from_step": None if average is None else average.start,
         "final_validation": final,
     }

@@ -162,3 +162,56 @@ def test_final_selection_round_rescores_the_best_points_on_a_wider_selection_set
     summary = eval_json(capsys, str(out))
     assert {k: summary[k] for k in metrics["final_validation"] if k != "step"} == {
         k: v for k, v in metrics["final_validation"].items() if k != "step"}
+
+
+RAW_SCENARIO = (  # short, flat wires, so that 4000 steps already finish some
+    SCENARIO.replace("  amp_max: 20.0\n", "  amp_max: 2.0\n  goal: 15.0\n")
+    .replace("  epsilon_decay_steps: 500\n", "  epsilon_decay_steps: 500\n  average_start: 1500\n")
+    .replace("  selection_episodes: 2\n", "  selection_episodes: 2\n  selection_raw: true\n")
+)
+
+
+def kept_by_first_round(rows):
+    """The first round's choice: best selection score; ties go to the earlier step, then the average."""
+    return max(rows, key=lambda r: (selection_score(r), -r["step"], r["weights"] == "average"))
+
+
+def test_selection_raw_offers_the_raw_theta_beside_the_average(tmp_path, capsys):
+    (tmp_path / "tiny.yaml").write_text(RAW_SCENARIO)
+    out = tmp_path / "run"
+    assert main(["train", str(tmp_path / "tiny.yaml"), "--steps", "4000", "--seed", "2", "--out", str(out), "--no-progress"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    # the average exists from step 1500: the 1000 point is raw weights, later points the average plus a raw candidate
+    assert [(r["step"], r["weights"]) for r in metrics["selection"]] == [(1000, "raw"), (2000, "average"), (3000, "average"), (4000, "average")]
+    assert [(r["step"], r["weights"]) for r in metrics["selection_raw"]] == [(2000, "raw"), (3000, "raw"), (4000, "raw")]
+    kept = kept_by_first_round(metrics["selection"] + metrics["selection_raw"])
+    assert (metrics["kept_step"], metrics["kept_weights"]) == (kept["step"], kept["weights"])
+    # this seed keeps a raw candidate (it finished a selection wire, no average did): validated after training
+    assert kept in metrics["selection_raw"] and kept["finished"] > max(r["finished"] for r in metrics["selection"])
+    assert metrics["kept_weights"] == "raw"
+    assert metrics["final_validation"]["step"] == kept["step"] and metrics["final_validation"]["episodes"] == 3
+    capsys.readouterr()
+    summary = eval_json(capsys, str(out))
+    assert {k: summary[k] for k in metrics["final_validation"] if k != "step"} == {
+        k: v for k, v in metrics["final_validation"].items() if k != "step"}
+
+
+def test_selection_raw_is_off_by_default_and_without_averaging(run_dir):
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert metrics["selection_raw"] == [] and metrics["kept_weights"] == "raw"  # no average_start: raw weights throughout
+    assert all(r["weights"] == "raw" for r in metrics["selection"])
+
+
+def test_final_round_takes_raw_candidates_too(tmp_path):
+    scenario = RAW_SCENARIO.replace("  selection_raw: true\n", "  selection_raw: true\n  selection_finalists: 2\n  selection_final_episodes: 3\n")
+    (tmp_path / "tiny.yaml").write_text(scenario)
+    out = tmp_path / "run"
+    assert main(["train", str(tmp_path / "tiny.yaml"), "--steps", "4000", "--seed", "2", "--out", str(out), "--no-progress"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    order = lambda r: (selection_score(r), r["step"], r["weights"] == "average")  # ties: later, then the average
+    stage1 = sorted(metrics["selection"] + metrics["selection_raw"], key=order, reverse=True)
+    final = metrics["final_selection"]
+    assert sorted((r["step"], r["weights"]) for r in final) == sorted((r["step"], r["weights"]) for r in stage1[:2])
+    assert all(r["episodes"] == 5 for r in final)
+    kept = max(final, key=order)
+    assert (metrics["kept_step"], metrics["kept_weights"]) == (kept["step"], kept["weights"])
