@@ -7,7 +7,7 @@ wires, and writes the run folder:
 
 | file | content |
 |---|---|
-| `weights.npz` | the agent (:meth:`TiledGQAgent.save`, versioned, no pickle), with the scenario JSON; with ``keep_best`` the weights of the validation point that did best on the *selection* wires (another seeded set; with ``run.selection_finalists`` the best of that many finalists on a wider selection set), else the last; with ``learner.average_start`` a validation point's weights are the iterate average (buzzwire/averaging.py) once it has begun |
+| `weights.npz` | the agent (:meth:`TiledGQAgent.save`, versioned, no pickle), with the scenario JSON; with ``keep_best`` the weights of the validation point that did best on the *selection* wires (another seeded set; with ``run.selection_finalists`` the best of that many finalists on a wider selection set), else the last; with ``learner.average_start`` a validation point's weights are the iterate average (buzzwire/averaging.py) once it has begun, and with ``run.selection_raw`` its raw theta is a second candidate |
 | `scenario.json` | the resolved scenario |
 | `metrics.json` | training windows and validations (see :func:`window_summary`), wall time, steps/s |
 | `curves.png` | episode length and mean/max/min return, training and validation (report.py) |
