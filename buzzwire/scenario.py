@@ -146,6 +146,8 @@ class LearnerSection(_Frozen):
     """The reward the learner learns from on a step that hits, in place of the env's reward_hit (None = the env's): a learner-side cost; returns and metrics stay the env's (docs/buzzwire-training.md)."""
     hit_terminal: bool = False
     """The learner treats a hit as the end of its episode (no bootstrap from the pose it stays at, traces cleared); the env goes on as before (docs/buzzwire-training.md)."""
+    action_gap: float = Field(0.0, ge=0.0, lt=1.0)
+    """Advantage learning (Baird 1999; Bellemare et al. 2016): the update's reward is lowered by this times max_b Q(s, b) - Q(s, a), which leaves the greedy action's target as it is and widens the gaps to the others (0 = off; docs/buzzwire-training.md)."""
     initial_q: float = 0.0
     """Initial value of every theta entry, divided by the number of tilings (Q at start)."""
     average_start: int | None = Field(None, ge=0)

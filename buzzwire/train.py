@@ -202,6 +202,7 @@ def train_steps(
     decaying_alpha = learner.alpha_end is not None
     hit_shift = 0.0 if learner.hit_reward is None else learner.hit_reward - env.config.reward_hit
     hit_ends = learner.hit_terminal
+    gap = learner.action_gap
     for step in range(1, run.steps + 1):
         epsilon = learner.epsilon(step - 1)
         if decaying_alpha:
@@ -214,6 +215,8 @@ def train_steps(
         agent.record_outcome(rows, action, info["hit"])
         memory.update(action, info["hit"], info["loop_pose"])
         learned = reward + hit_shift if info["hit"] else reward  # the learner's own hit cost
+        if gap:  # advantage learning: the action's shortfall against the greedy value, before this update
+            learned -= gap * (max(q) - q[action])
         if finished or (hit_ends and info["hit"]):
             agent.learn(rows, action, learned, rho, None, None)
             if not finished:  # hit_terminal: the learner starts afresh from the pose it stayed at

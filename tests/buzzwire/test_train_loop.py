@@ -1,6 +1,7 @@
 """The training loop: time-outs, determinism for a seed, validation and selection wire sets."""
 
 import numpy as np
+import pytest
 
 from buzzwire.scenario import Scenario
 from buzzwire.train import TrainingLog, make_agent, make_env, selection_score, selection_set, train_steps, validation_set
@@ -193,3 +194,28 @@ def test_hit_terminal_ends_the_learners_episode_at_each_hit_but_not_the_envs():
     assert hits > 10
     # the env's episodes go on through the hits: 1000 steps are exactly 20 time-outs of 50 steps
     assert [r.length for r in log.window] == [50] * 20 and sum(r.hits for r in log.window) == hits
+
+
+def test_action_gap_lowers_the_learned_reward_by_the_actions_shortfall():
+    sc = scenario(seed=4)
+    sc = sc.model_copy(update={"learner": sc.learner.model_copy(update={"action_gap": 0.5})})
+    env = make_env(sc)
+    agent = make_agent(sc, env.config.feature_sizes)
+    seen = []  # (env reward, learned reward, max_b Q(s, b) - Q(s, a) before the update) of every step
+    step, learn = env.step, agent.learn
+
+    def recording_step(action):
+        out = step(action)
+        seen.append([out[1]])
+        return out
+
+    def recording_learn(rows, action, reward, rho, next_rows, next_q):
+        q = agent.q_values(rows)  # theta before this update
+        seen[-1] += [reward, max(q) - q[action]]
+        return learn(rows, action, reward, rho, next_rows, next_q)
+
+    env.step, agent.learn = recording_step, recording_learn
+    train_steps(env, agent, sc, np.random.default_rng(4), on_interval=lambda s, e: None, log=TrainingLog())
+    assert all(learned == pytest.approx(r - 0.5 * shortfall) for r, learned, shortfall in seen)
+    assert sum(shortfall > 1.0 for _, _, shortfall in seen) > 50  # exploring moves that fall short of the greedy one
+    assert sum(shortfall == 0.0 for _, _, shortfall in seen) > 50  # greedy moves: the env's reward as it is
