@@ -273,11 +273,10 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
     kept_weights = "raw"  # what the saved weights are: "average" (the iterate average) or "raw" (the last theta)
 
     def on_interval(step: int, epsilon: float) -> None:
-        nonlocal eval_seconds
+        nonlocal eval_seconds, kept_weights
         t0 = time.perf_counter()
         log.training.append(window_summary(log.window, step, epsilon))
         log.window.clear()
-        nonlocal kept_weights
         kept_weights = "average" if average is not None and average.value is not None else "raw"
         greedy.learner.theta = evaluated_theta(agent, average)  # a copy
         greedy.shield_tries, greedy.shield_hits = agent.shield_tries.copy(), agent.shield_hits.copy()

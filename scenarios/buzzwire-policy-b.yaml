@@ -25,12 +25,11 @@ learner:
   exclude_noop: true          # action 13 (0, 0, 0) is never taken
   exclude_backward: true      # nor the 9 moves with -u
   exclude_diagonal: true      # nor the combined u + w moves: 11 actions left (forward, sideways, turning)
-  average_start: 250000       # validate, select and save the mean of theta over steps 250 000 ... (Polyak)
   hit_terminal: true          # the learner treats a hit as terminal (no bootstrap from the pose it stays at); the env goes on
 run:
   steps: 500000
   seed: 0
-  validation_interval: 50000   # 10 validation points (each: 100 validation + 100 selection episodes)
+  validation_interval: 25000   # 20 validation points of the raw theta (each: 100 validation + 100 selection episodes); no iterate average
   validation_episodes: 100
   keep_best: true             # keep the weights that did best on 100 separate selection wires ...
   selection_episodes: 100
