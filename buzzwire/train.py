@@ -21,6 +21,7 @@ also treats each hit as terminal (gamma = 0, traces reset) while the env episode
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -215,8 +216,8 @@ def train_steps(
         agent.record_outcome(rows, action, info["hit"])
         memory.update(action, info["hit"], info["loop_pose"])
         learned = reward + hit_shift if info["hit"] else reward  # the learner's own hit cost
-        if gap:  # advantage learning: the action's shortfall against the greedy value, before this update
-            learned -= gap * (max(q) - q[action])
+        if gap and q[action] > -math.inf:  # advantage learning: the move's shortfall against the greedy value
+            learned -= gap * (max(q) - q[action])  # (before this update; a move the shield hides learns as it is)
         if finished or (hit_ends and info["hit"]):
             agent.learn(rows, action, learned, rho, None, None)
             if not finished:  # hit_terminal: the learner starts afresh from the pose it stayed at

@@ -219,3 +219,21 @@ def test_action_gap_lowers_the_learned_reward_by_the_actions_shortfall():
     assert all(learned == pytest.approx(r - 0.5 * shortfall) for r, learned, shortfall in seen)
     assert sum(shortfall > 1.0 for _, _, shortfall in seen) > 50  # exploring moves that fall short of the greedy one
     assert sum(shortfall == 0.0 for _, _, shortfall in seen) > 50  # greedy moves: the env's reward as it is
+
+
+def test_action_gap_with_the_shield_keeps_theta_finite():
+    sc = scenario(seed=4)
+    update = {"action_gap": 0.5, "shield": 0.1, "tiling": "singles_joint_pairs", "epsilon_end": 1.0}  # explore throughout
+    sc = sc.model_copy(update={"learner": sc.learner.model_copy(update=update)})
+    env = make_env(sc)
+    agent = make_agent(sc, env.config.feature_sizes)
+    act, hidden = agent.act, []
+
+    def recording_act(q, epsilon, rng):
+        action, rho = act(q, epsilon, rng)
+        hidden.append(q[action] == -np.inf)  # an exploring move the shield hides from the greedy choice
+        return action, rho
+
+    agent.act = recording_act
+    train_steps(env, agent, sc, np.random.default_rng(4), on_interval=lambda s, e: None, log=TrainingLog())
+    assert sum(hidden) > 5 and np.isfinite(agent.learner.theta).all()  # such moves learn without the gap term
