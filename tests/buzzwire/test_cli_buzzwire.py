@@ -212,6 +212,6 @@ def test_final_round_takes_raw_candidates_too(tmp_path):
     stage1 = sorted(metrics["selection"] + metrics["selection_raw"], key=order, reverse=True)
     final = metrics["final_selection"]
     assert sorted((r["step"], r["weights"]) for r in final) == sorted((r["step"], r["weights"]) for r in stage1[:2])
-    assert all(r["episodes"] == 5 for r in final)
+    assert all(r["episodes"] == 5 for r in final) and any(r["weights"] == "raw" for r in final)  # this seed: raw finalists
     kept = max(final, key=order)
     assert (metrics["kept_step"], metrics["kept_weights"]) == (kept["step"], kept["weights"])
