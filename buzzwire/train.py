@@ -144,6 +144,11 @@ def make_average(scenario: Scenario) -> IterateAverage | None:
     return IterateAverage(learner.average_start, learner.average_horizon)
 
 
+def evaluated_kind(average: IterateAverage | None) -> str:
+    """What :func:`evaluated_theta` returns now: ``"average"`` once the iterate average exists, else ``"raw"``."""
+    return "average" if average is not None and average.value is not None else "raw"
+
+
 def evaluated_theta(agent: TiledGQAgent, average: IterateAverage | None) -> np.ndarray:
     """The weights a validation point evaluates: the iterate average once it exists, else the last theta."""
     if average is not None and average.value is not None:
@@ -271,21 +276,20 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
     best: dict[str, Any] = {}
     n_finalists = scenario.run.selection_finalists if selection else 0
     finalists: list[dict[str, Any]] = []  # the n_finalists best points so far (finalist_order)
-    kept_weights = "raw"  # what the saved weights are: "average" (the iterate average) or "raw" (the last theta)
 
     def on_interval(step: int, epsilon: float) -> None:
-        nonlocal eval_seconds, kept_weights
+        nonlocal eval_seconds
         t0 = time.perf_counter()
         log.training.append(window_summary(log.window, step, epsilon))
         log.window.clear()
-        kept_weights = "average" if average is not None and average.value is not None else "raw"
+        kind = evaluated_kind(average)
         greedy.learner.theta = evaluated_theta(agent, average)  # a copy
         greedy.shield_tries, greedy.shield_hits = agent.shield_tries.copy(), agent.shield_hits.copy()
         summary = {"step": step, **summarise(evaluate(eval_env, greedy, wires, max_steps=max_steps))}
         log.validation.append(summary)
         if selection:
-            candidates = [(kept_weights, greedy.learner.theta, summary)]
-            if scenario.run.selection_raw and kept_weights == "average":  # the raw theta too (not validated)
+            candidates = [(kind, greedy.learner.theta, summary)]
+            if scenario.run.selection_raw and kind == "average":  # the raw theta too (not validated)
                 candidates.append(("raw", agent.learner.theta, None))
             for weights, theta, validation in candidates:
                 greedy.learner.theta = theta  # a copy
@@ -328,7 +332,7 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
         log.final_selection = sorted((p["selection"] for p in finalists), key=lambda row: (row["step"], row["weights"]))
         best = max(finalists, key=finalist_order)
         eval_seconds += time.perf_counter() - t0
-    final = log.validation[-1]
+    final, kept_weights = log.validation[-1], evaluated_kind(average)  # without keep_best: the last point's weights
     greedy.learner.w = agent.learner.w
     if best:
         use(best)
