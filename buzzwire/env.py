@@ -286,6 +286,12 @@ class BuzzWireEnv(gym.Env):
         u, w = kernels.to_loop_frame(near.x, near.y, pose[0], pose[1], pose[2])
         return near, u, w
 
+    def hits_at(self, pose: Pose) -> bool:
+        """Whether the loop at ``pose`` would touch the current wire or a wall (the step's hit test)."""
+        if self._wire is None:
+            raise RuntimeError("call reset() before hits_at()")
+        return self._hits(tuple(float(v) for v in pose))
+
     def _hits(self, pose: Pose, local: tuple[Neighbourhood, np.ndarray, np.ndarray] | None = None) -> bool:
         """Hit test (eq. 4.3 with d_wire <= r_wire) on the wire and wall points near ``pose``.
 

@@ -197,6 +197,12 @@ class RunSection(_Frozen):
     """Extra selection wires of the final round (the selection set continued)."""
     selection_raw: bool = False
     """With keep_best and learner.average_start: once the average has begun, also offer each validation point's raw theta (scored on the selection wires only) as a candidate for the kept weights."""
+    exploring_starts: float = Field(0.0, ge=0.0, le=1.0)
+    """Probability that a training episode (after the first) starts at a random point along the wire (buzzwire/starts.py); validation always starts at the origin."""
+    start_lateral: float = Field(2.0, ge=0.0)
+    """Exploring starts: the loop is shifted sideways from the wire by U(-start_lateral, start_lateral)."""
+    start_heading: float = Field(math.radians(20.0), ge=0.0, le=math.pi)
+    """Exploring starts: the loop is turned from the wire's local heading by U(-start_heading, start_heading) rad."""
     recorded_episodes: int = Field(3, ge=0)
     """Validation episodes logged to validation.rrd at the final validation."""
     max_episode_steps: int = Field(400, ge=1)
@@ -212,6 +218,13 @@ class Scenario(_Frozen):
     """GQ(lambda) settings."""
     run: RunSection = RunSection()
     """Run length and validation."""
+
+    @model_validator(mode="after")
+    def _starts_inside_the_loop(self) -> Scenario:
+        inside = self.env.diameter / 2.0 - self.env.thickness  # the farthest the wire can sit from the loop's axis
+        if self.run.exploring_starts and self.run.start_lateral >= inside:
+            raise ValueError(f"run.start_lateral must be below diameter / 2 - thickness = {inside:g}, got {self.run.start_lateral:g}")
+        return self
 
     @property
     def n_validation(self) -> int:

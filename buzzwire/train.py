@@ -35,6 +35,7 @@ from buzzwire.averaging import IterateAverage
 from buzzwire.env import BuzzWireEnv
 from buzzwire.evaluate import EpisodeResult, evaluate, summarise
 from buzzwire.scenario import Scenario
+from buzzwire.starts import exploring_reset
 from buzzwire.tiling import FeatureTiler
 from buzzwire.wires import VALIDATION_SEED, WIRE_SETS, validation_wires
 
@@ -209,6 +210,7 @@ def train_steps(
     hit_shift = 0.0 if learner.hit_reward is None else learner.hit_reward - env.config.reward_hit
     hit_ends = learner.hit_terminal
     gap = learner.action_gap
+    explore = run.exploring_starts
     for step in range(1, run.steps + 1):
         epsilon = learner.epsilon(step - 1)
         if decaying_alpha:
@@ -239,6 +241,8 @@ def train_steps(
         if finished or length >= max_steps:
             log.window.append(EpisodeResult(length, total, finished, hits))
             obs, info = env.reset()
+            if explore and rng.random() < explore:
+                obs, info = exploring_reset(env, rng, lateral=run.start_lateral, heading=run.start_heading) or (obs, info)
             agent.reset_episode()
             memory.reset(info["loop_pose"])
             rows = agent.rows(obs)

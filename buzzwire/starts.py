@@ -1,0 +1,48 @@
+"""Exploring starts: training episodes that begin somewhere along the wire, not at its start.
+
+Every training episode normally starts at the wire's first point, so the states near the
+finish are seen once per episode at most. With ``run.exploring_starts: p`` a training episode
+(after the first) starts, with probability p, at a wire point drawn uniformly before the goal,
+the loop offset sideways and turned against the wire's local heading by uniform amounts
+(``run.start_lateral``, ``run.start_heading``); a drawn pose that hits is drawn again, and
+after ``ATTEMPTS`` misses the episode starts at the origin as usual. Validation and selection
+always start at the origin (Sutton & Barto, Sec. 5.3, "exploring starts").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from buzzwire.env import BuzzWireEnv
+
+ATTEMPTS = 10
+"""Poses drawn before an exploring start gives up and the episode starts at the origin."""
+
+
+def draw_pose(
+    wire: np.ndarray, goal_index: int, rng: np.random.Generator, *, lateral: float, heading: float
+) -> tuple[float, float, float]:
+    """A pose at a wire point of index in [0, goal_index), shifted along the wire's left normal
+    by U(-lateral, lateral) and turned from the local heading by U(-heading, heading) rad."""
+    j = int(rng.integers(0, max(goal_index, 1)))
+    step = wire[min(j + 1, len(wire) - 1)] - wire[max(min(j, len(wire) - 2), 0)]
+    tangent = math.atan2(step[1], step[0])
+    shift = rng.uniform(-lateral, lateral)
+    x = float(wire[j, 0]) - math.sin(tangent) * shift
+    y = float(wire[j, 1]) + math.cos(tangent) * shift
+    return x, y, tangent + rng.uniform(-heading, heading)
+
+
+def exploring_reset(
+    env: BuzzWireEnv, rng: np.random.Generator, *, lateral: float, heading: float
+) -> tuple[np.ndarray, dict] | None:
+    """Restart the env's current episode (same wire) at a drawn pose that does not hit; None
+    (and the env untouched) if ``ATTEMPTS`` drawn poses all hit."""
+    wire = env.wire
+    for _ in range(ATTEMPTS):
+        pose = draw_pose(wire, env.goal_index, rng, lateral=lateral, heading=heading)
+        if not env.hits_at(pose):
+            return env.reset(options={"wire": wire, "pose": pose})
+    return None
