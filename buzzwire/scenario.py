@@ -203,6 +203,8 @@ class RunSection(_Frozen):
     """Exploring starts: the loop is shifted sideways from the wire by U(-start_lateral, start_lateral)."""
     start_heading: float = Field(math.radians(20.0), ge=0.0, le=math.pi)
     """Exploring starts: the loop is turned from the wire's local heading by U(-start_heading, start_heading) rad."""
+    start_window: float | None = Field(None, gt=0.0)
+    """Exploring starts: draw the start point among those at most this far (arc length) before the goal (default: the whole wire before it)."""
     recorded_episodes: int = Field(3, ge=0)
     """Validation episodes logged to validation.rrd at the final validation."""
     max_episode_steps: int = Field(400, ge=1)

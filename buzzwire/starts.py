@@ -4,7 +4,9 @@ Every training episode normally starts at the wire's first point, so the states 
 finish are seen once per episode at most. With ``run.exploring_starts: p`` a training episode
 (after the first) starts, with probability p, at a wire point drawn uniformly before the goal,
 the loop offset sideways and turned against the wire's local heading by uniform amounts
-(``run.start_lateral``, ``run.start_heading``); a drawn pose that hits is drawn again, and
+(``run.start_lateral``, ``run.start_heading``); with ``run.start_window`` the point is drawn
+among those at most that far (arc length) before the goal instead, a reverse curriculum in
+the manner of Florensa et al. 2017, "Reverse curriculum generation"; a drawn pose that hits is drawn again, and
 after ``ATTEMPTS`` misses the episode starts at the origin as usual. Validation and selection
 always start at the origin (Sutton & Barto, Sec. 5.3, "exploring starts").
 """
@@ -21,12 +23,29 @@ ATTEMPTS = 10
 """Poses drawn before an exploring start gives up and the episode starts at the origin."""
 
 
+def first_start_index(wire: np.ndarray, goal_index: int, window: float | None) -> int:
+    """The first index an exploring start may draw: 0, or with ``window`` the first wire point
+    at most ``window`` (arc length) before the goal point."""
+    if window is None:
+        return 0
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wire[: goal_index + 1], axis=0), axis=1))])
+    return int(np.searchsorted(arc, arc[-1] - window * (1.0 + 1e-9)))  # the tolerance absorbs rounding of the sums
+
+
 def draw_pose(
-    wire: np.ndarray, goal_index: int, rng: np.random.Generator, *, lateral: float, heading: float
+    wire: np.ndarray,
+    goal_index: int,
+    rng: np.random.Generator,
+    *,
+    lateral: float,
+    heading: float,
+    window: float | None = None,
 ) -> tuple[float, float, float]:
-    """A pose at a wire point of index in [0, goal_index), shifted along the wire's left normal
-    by U(-lateral, lateral) and turned from the local heading by U(-heading, heading) rad."""
-    j = int(rng.integers(0, max(goal_index, 1)))
+    """A pose at a wire point of index in [first, goal_index) (:func:`first_start_index`),
+    shifted along the wire's left normal by U(-lateral, lateral) and turned from the local
+    heading by U(-heading, heading) rad."""
+    first = min(first_start_index(wire, goal_index, window), max(goal_index - 1, 0))
+    j = int(rng.integers(first, max(goal_index, first + 1)))
     step = wire[min(j + 1, len(wire) - 1)] - wire[max(min(j, len(wire) - 2), 0)]
     tangent = math.atan2(step[1], step[0])
     shift = rng.uniform(-lateral, lateral)
@@ -36,13 +55,13 @@ def draw_pose(
 
 
 def exploring_reset(
-    env: BuzzWireEnv, rng: np.random.Generator, *, lateral: float, heading: float
+    env: BuzzWireEnv, rng: np.random.Generator, *, lateral: float, heading: float, window: float | None = None
 ) -> tuple[np.ndarray, dict] | None:
-    """Restart the env's current episode (same wire) at a drawn pose that does not hit; None
-    (and the env untouched) if ``ATTEMPTS`` drawn poses all hit."""
+    """Restart the env's current episode (same wire) at a drawn pose (:func:`draw_pose`) that
+    does not hit; None (and the env untouched) if ``ATTEMPTS`` drawn poses all hit."""
     wire = env.wire
     for _ in range(ATTEMPTS):
-        pose = draw_pose(wire, env.goal_index, rng, lateral=lateral, heading=heading)
+        pose = draw_pose(wire, env.goal_index, rng, lateral=lateral, heading=heading, window=window)
         if not env.hits_at(pose):
             return env.reset(options={"wire": wire, "pose": pose})
     return None

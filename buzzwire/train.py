@@ -242,7 +242,7 @@ def train_steps(
             log.window.append(EpisodeResult(length, total, finished, hits))
             obs, info = env.reset()
             if explore and rng.random() < explore:
-                obs, info = exploring_reset(env, rng, lateral=run.start_lateral, heading=run.start_heading) or (obs, info)
+                obs, info = exploring_reset(env, rng, lateral=run.start_lateral, heading=run.start_heading, window=run.start_window) or (obs, info)
             agent.reset_episode()
             memory.reset(info["loop_pose"])
             rows = agent.rows(obs)

@@ -125,3 +125,17 @@ def test_start_lateral_must_keep_the_wire_inside_the_loop():
         scenario(exploring_starts=0.5, start_lateral=4.0)  # diameter 10, thickness 1: below 4
     assert scenario(exploring_starts=0.5, start_lateral=3.5).run.start_lateral == 3.5
     assert scenario(start_lateral=4.0).run.exploring_starts == 0.0  # unused without exploring starts
+
+
+def test_a_start_window_draws_only_the_last_stretch_before_the_goal():
+    from buzzwire.starts import first_start_index
+
+    wire = corner_wire()  # arc length 0.1 per point: the goal point 450 is 45 along the wire
+    assert first_start_index(wire, 450, None) == 0
+    assert first_start_index(wire, 450, 10.0) == 350 and first_start_index(wire, 450, 100.0) == 0
+    rng = np.random.default_rng(4)
+    drawn = set()
+    for _ in range(300):
+        x, y, _ = draw_pose(wire, 450, rng, lateral=0.0, heading=0.0, window=10.0)
+        drawn.add(int(np.flatnonzero((wire[:, 0] == x) & (wire[:, 1] == y))[0]))
+    assert min(drawn) == 350 and max(drawn) == 449  # the whole stretch, nothing before it
