@@ -46,7 +46,7 @@ def draw_pose(
     heading by U(-heading, heading) rad."""
     first = min(first_start_index(wire, goal_index, window), max(goal_index - 1, 0))
     j = int(rng.integers(first, max(goal_index, first + 1)))
-    step = wire[min(j + 1, len(wire) - 1)] - wire[max(min(j, len(wire) - 2), 0)]
+    step = wire[j + 1] - wire[j]  # j < goal_index <= len(wire) - 1
     tangent = math.atan2(step[1], step[0])
     shift = rng.uniform(-lateral, lateral)
     x = float(wire[j, 0]) - math.sin(tangent) * shift
