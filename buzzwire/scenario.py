@@ -197,6 +197,8 @@ class RunSection(_Frozen):
     """Extra selection wires of the final round (the selection set continued)."""
     selection_raw: bool = False
     """With keep_best and learner.average_start: once the average has begun, also offer each validation point's raw theta (scored on the selection wires only) as a candidate for the kept weights."""
+    selection_shorter: bool = False
+    """With keep_best: between points of equal finishes, episodes with hits and mean return, prefer the shorter mean episode length (before the later step)."""
     exploring_starts: float = Field(0.0, ge=0.0, le=1.0)
     """Probability that a training episode (after the first) starts at a random point along the wire (buzzwire/starts.py); validation always starts at the origin."""
     start_lateral: float = Field(2.0, ge=0.0)

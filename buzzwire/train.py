@@ -93,15 +93,17 @@ def seeded_wires(scenario: Scenario, n: int, seed: int) -> list[np.ndarray]:
     )
 
 
-def selection_score(summary: dict[str, Any]) -> tuple[int, int, float]:
-    """Order of merit of a greedy summary: most finished, then fewest episodes with hits, then mean return."""
-    return (summary["finished"], -summary["episodes_with_hits"], summary["mean_return"])
+def selection_score(summary: dict[str, Any], shorter: bool = False) -> tuple[float, ...]:
+    """Order of merit of a greedy summary: most finished, then fewest episodes with hits, then mean
+    return, then (``shorter``, ``run.selection_shorter``) the shorter mean episode length."""
+    score = (summary["finished"], -summary["episodes_with_hits"], summary["mean_return"])
+    return (*score, -summary["mean_length"]) if shorter else score
 
 
-def finalist_order(point: dict[str, Any]) -> tuple[tuple[int, int, float], int, bool]:
+def finalist_order(point: dict[str, Any], shorter: bool = False) -> tuple[tuple[float, ...], int, bool]:
     """Order of the final selection round: the selection score, then the later step (more averaging),
     then the average before the raw weights of the same step (``run.selection_raw``)."""
-    return (selection_score(point["selection"]), point["step"], point["weights"] == "average")
+    return (selection_score(point["selection"], shorter), point["step"], point["weights"] == "average")
 
 
 def excluded_actions(noop: bool, backward: bool, diagonal: bool = False, turning_translation: bool = False) -> tuple[int, ...]:
@@ -280,6 +282,7 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
     best: dict[str, Any] = {}
     n_finalists = scenario.run.selection_finalists if selection else 0
     finalists: list[dict[str, Any]] = []  # the n_finalists best points so far (finalist_order)
+    shorter = scenario.run.selection_shorter
 
     def on_interval(step: int, epsilon: float) -> None:
         nonlocal eval_seconds
@@ -308,12 +311,12 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
         bar.set_postfix(val_finish=f"{summary['finish_rate']:.2f}", val_hits=summary["hits"])
 
     def offer(point: dict[str, Any]) -> None:  # a candidate for the kept weights
-        if not best or selection_score(point["selection"]) > selection_score(best["selection"]):
+        if not best or selection_score(point["selection"], shorter) > selection_score(best["selection"], shorter):
             best.clear()
             best.update(point)
         if n_finalists:
             finalists.append(point)
-            finalists.sort(key=finalist_order, reverse=True)
+            finalists.sort(key=lambda p: finalist_order(p, shorter), reverse=True)
             del finalists[n_finalists:]
 
     def use(point: dict[str, Any]) -> None:
@@ -334,7 +337,7 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
             final_bar.update(len(wide))
         final_bar.close()
         log.final_selection = sorted((p["selection"] for p in finalists), key=lambda row: (row["step"], row["weights"]))
-        best = max(finalists, key=finalist_order)
+        best = max(finalists, key=lambda p: finalist_order(p, shorter))
         eval_seconds += time.perf_counter() - t0
     final, kept_weights = log.validation[-1], evaluated_kind(average)  # without keep_best: the last point's weights
     greedy.learner.w = agent.learner.w

@@ -215,3 +215,46 @@ def test_final_round_takes_raw_candidates_too(tmp_path):
     assert all(r["episodes"] == 5 for r in final) and any(r["weights"] == "raw" for r in final)  # this seed: raw finalists
     kept = max(final, key=order)
     assert (metrics["kept_step"], metrics["kept_weights"]) == (kept["step"], kept["weights"])
+
+
+
+def tied_summaries(monkeypatch):
+    """Make every greedy summary of a run finish all its wires without a hit at return 2000, with
+    a mean length that varies from call to call: only the length can tell the points apart."""
+    import itertools
+
+    import buzzwire.train as train_module
+
+    real, calls = train_module.summarise, itertools.count()
+
+    def tied(results):
+        return {**real(results), "finished": len(results), "episodes_with_hits": 0, "mean_return": 2000.0,
+                "mean_length": 40.0 + (7 * next(calls)) % 11}
+
+    monkeypatch.setattr(train_module, "summarise", tied)
+
+
+@pytest.mark.parametrize("shorter", [False, True])
+def test_selection_shorter_breaks_ties_by_the_shorter_episodes_before_the_later_step(tmp_path, monkeypatch, shorter):
+    tied_summaries(monkeypatch)
+    extra = f"  selection_finalists: 2\n  selection_final_episodes: 3\n  selection_shorter: {str(shorter).lower()}\n"
+    (tmp_path / "tiny.yaml").write_text(SCENARIO.replace("  selection_episodes: 2\n", "  selection_episodes: 2\n" + extra))
+    out = tmp_path / "run"
+    assert main(["train", str(tmp_path / "tiny.yaml"), "--steps", "4000", "--seed", "2", "--out", str(out), "--no-progress"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    rows, final = metrics["selection"], metrics["final_selection"]
+    assert len({r["mean_length"] for r in rows}) > 1 and len({selection_score(r) for r in rows}) == 1  # tied but for length
+    order = lambda r: (selection_score(r, shorter=shorter), r["step"])
+    assert sorted(r["step"] for r in final) == sorted(r["step"] for r in sorted(rows, key=order, reverse=True)[:2])
+    assert metrics["kept_step"] == max(final, key=order)["step"]
+    if shorter:
+        assert max(final, key=order)["mean_length"] == min(r["mean_length"] for r in final)
+    else:  # ties go to the later step, whatever the lengths
+        assert {r["step"] for r in final} == {3000, 4000} and metrics["kept_step"] == 4000
+
+
+def test_selection_score_with_shorter_appends_the_negated_mean_length():
+    row = {"finished": 99, "episodes_with_hits": 1, "mean_return": 1700.0, "mean_length": 130.5}
+    assert selection_score(row) == (99, -1, 1700.0)
+    assert selection_score(row, shorter=True) == (99, -1, 1700.0, -130.5)
+    assert selection_score({**row, "mean_length": 120.0}, shorter=True) > selection_score(row, shorter=True)
