@@ -222,7 +222,9 @@ class BuzzWireEnv(gym.Env):
             start = (x, y, wrap_angle(theta))
         if self._hits(start):
             self._wire = None  # the env needs a valid reset before it can step
-            raise ValueError(f"the starting pose {start} hits the wire or a wall")
+            hint = "" if "pose" in options else (
+                ": the wire comes back into the loop near its start (a short goal with a large amp_max or n_waves_max?)")
+            raise ValueError(f"the starting pose {start} hits the wire or a wall{hint}")
         self._start_pose = start
         self._checkpoint_pose = start
         self._checkpoints_reached = 0

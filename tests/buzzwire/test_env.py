@@ -105,6 +105,9 @@ def test_user_wire_is_validated():
         env.reset(options={"wire": np.zeros((5, 3))})
     with pytest.raises(ValueError, match="hits"):
         env.reset(options={"wire": STRAIGHT, "pose": (50.0, 4.5, 0.0)})
+    hairpin = np.array([(0.0, 0.0), (2.0, 0.0), (2.0, 4.5), (0.0, 4.5)])  # comes back past the loop's edge
+    with pytest.raises(ValueError, match="comes back into the loop near its start"):
+        env.reset(options={"wire": hairpin})
 
 
 def test_hit_with_prev_pos_stays_and_costs_reward_hit():
