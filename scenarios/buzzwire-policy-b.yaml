@@ -35,4 +35,6 @@ run:
   selection_episodes: 100
   selection_finalists: 3      # ... of the 3 best points (ties: the later) on those and 500 more
   selection_final_episodes: 500
+  exploring_starts: 0.5         # half the training episodes start on the last 10 units before the goal (a reverse curriculum) ...
+  start_window: 10.0            # ... shifted by U(-2, 2) sideways and turned by U(-20, 20) degrees; validation starts at the origin
   recorded_episodes: 3
