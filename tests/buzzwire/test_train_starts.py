@@ -83,6 +83,15 @@ def test_hits_at_is_the_step_hit_test_and_needs_a_reset():
     assert not env.hits_at((5.0, 0.0, 0.0))
     assert env.hits_at((5.0, 0.0, math.pi / 2))  # the wire along the loop's long axis
     assert env.hits_at((5.0, 4.5, 0.0))  # the wire on the loop's right edge
+    from buzzwire.actions import transition
+
+    outcomes = []
+    for pose, action in [((5.0, 3.4, 0.0), 22), ((5.0, 3.4, 0.0), 4), ((5.0, 0.0, 0.3), 14), ((5.0, 0.0, 0.0), 16)]:
+        env.reset(options={"wire": corner_wire(), "pose": pose})
+        predicted = env.hits_at(transition(pose, env._moves[action], "local"))
+        assert env.step(action)[4]["hit"] == predicted  # what the step itself reports
+        outcomes.append(predicted)
+    assert outcomes == [True, False, False, False]  # sideways onto the wire hits, the rest does not
 
 
 def scenario(**run):
