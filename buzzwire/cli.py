@@ -1,7 +1,7 @@
 """`buzzwire` command line: train a GQ(lambda) agent on the buzz-wire game and evaluate it.
 
     buzzwire train SCENARIO.yaml [--steps N] [--seed S] [--out DIR] [--set SECTION.KEY=VALUE ...] [--no-progress]
-    buzzwire eval RUN_DIR [--wire validation|fresh:N[:SEED]|four_left_corners|FILE.npy] [--json]
+    buzzwire eval RUN_DIR [--wire validation|fresh:N[:SEED]|finish:N[:SEED]|four_left_corners|FILE.npy] [--json]
 
 Bad input (a scenario error, a missing run folder, a bad wire file) prints one line (or one
 block of file:line:col lines) to stderr and exits with code 2, without a traceback.
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -41,7 +42,15 @@ def _parser() -> argparse.ArgumentParser:
     )
     evaluate = sub.add_parser("eval", help="greedy evaluation of a trained run")
     evaluate.add_argument("run_dir", type=Path, help="run folder written by 'buzzwire train'")
-    evaluate.add_argument("--wire", default="validation", help="'validation', 'fresh:N[:SEED]' (N new wires drawn like the validation set, seed 4242 by default), 'four_left_corners' or an (n, 2) .npy file")
+    evaluate.add_argument(
+        "--wire",
+        default="validation",
+        help=(
+            "'validation', 'fresh:N[:SEED]' (N new wires drawn like the validation set, seed 4242 by default), "
+            "'finish:N[:SEED]' (the same wires, each episode starting on the last 10 units before the goal, "
+            "0.5 sideways and 5 degrees off at most: a quick test of the finish), 'four_left_corners' or an (n, 2) .npy file"
+        ),
+    )
     evaluate.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 
@@ -96,44 +105,69 @@ def _train(args: argparse.Namespace) -> int:
 
 
 FRESH_SEED = 4242
-"""Default seed of ``--wire fresh:N`` (neither the validation nor the selection wires' seed)."""
+"""Default seed of ``--wire fresh:N`` and ``finish:N`` (neither the validation nor the selection wires' seed)."""
+
+FINISH_WINDOW = 10.0
+"""``--wire finish:N`` starts each episode at a wire point at most this far (arc length) before the goal, ..."""
+FINISH_LATERAL = 0.5
+"""... shifted sideways by U(-FINISH_LATERAL, FINISH_LATERAL) ..."""
+FINISH_HEADING = math.radians(5.0)
+"""... and turned from the wire's local heading by U(-FINISH_HEADING, FINISH_HEADING) rad: a near-aligned approach."""
 
 
-def _fresh(choice: str) -> tuple[int, int]:
-    """(n, seed) of ``fresh:N`` or ``fresh:N:SEED``."""
+def _count_and_seed(choice: str) -> tuple[int, int]:
+    """(n, seed) of ``KIND:N`` or ``KIND:N:SEED`` (KIND is ``fresh`` or ``finish``)."""
     parts = choice.split(":")
     try:
         if len(parts) not in (2, 3):
             raise ValueError
         n, seed = int(parts[1]), int(parts[2]) if len(parts) == 3 else FRESH_SEED
     except ValueError:
-        raise UsageError(f"--wire fresh:N[:SEED] needs integers, got {choice!r}") from None
+        raise UsageError(f"--wire {parts[0]}:N[:SEED] needs integers, got {choice!r}") from None
     if n < 1:
         raise UsageError(f"--wire {choice}: N must be >= 1")
     return n, seed
 
 
-def _wires(choice: str) -> Callable[[Any], list[Any]]:
-    """The --wire choice as ``draw(scenario) -> wires``; a bad choice or wire file is a UsageError now."""
+Draw = Callable[[Any, Any], tuple[list[Any], list[Any] | None]]
+"""``draw(scenario, env) -> (wires, start poses or None)``."""
+
+
+def _wires(choice: str) -> Draw:
+    """The --wire choice as a :data:`Draw`; a bad choice or wire file is a UsageError now."""
     from buzzwire.evaluate import load_wire_file
+    from buzzwire.starts import start_poses
     from buzzwire.train import seeded_wires, validation_set
     from buzzwire.wires import WIRES
 
     if choice == "validation":
-        return validation_set
+        return lambda scenario, env: (validation_set(scenario), None)
     if choice.startswith("fresh:"):
-        n, seed = _fresh(choice)
-        return lambda scenario: seeded_wires(scenario, n, seed)
+        n, seed = _count_and_seed(choice)
+        return lambda scenario, env: (seeded_wires(scenario, n, seed), None)
+    if choice.startswith("finish:"):
+        n, seed = _count_and_seed(choice)
+
+        def near_goal(scenario: Any, env: Any) -> tuple[list[Any], list[Any]]:
+            import numpy as np
+
+            wires = seeded_wires(scenario, n, seed)
+            rng = np.random.default_rng(seed)
+            return wires, start_poses(env, wires, rng, lateral=FINISH_LATERAL, heading=FINISH_HEADING, window=FINISH_WINDOW)
+
+        return near_goal
     if choice in WIRES:
         named = WIRES[choice]()
-        return lambda scenario: [named]
+        return lambda scenario, env: ([named], None)
     if choice.endswith(".npy"):
         try:
             wire = load_wire_file(choice)
         except ValueError as error:
             raise UsageError(str(error)) from None
-        return lambda scenario: [wire]
-    raise UsageError(f"--wire must be 'validation', 'fresh:N[:SEED]', one of {sorted(WIRES)} or a .npy file, got {choice!r}")
+        return lambda scenario, env: ([wire], None)
+    raise UsageError(
+        f"--wire must be 'validation', 'fresh:N[:SEED]', 'finish:N[:SEED]', one of {sorted(WIRES)} or a .npy file, got {choice!r}"
+    )
 
 
 def _eval(args: argparse.Namespace) -> int:
@@ -155,7 +189,8 @@ def _eval(args: argparse.Namespace) -> int:
     if tuple(env.config.feature_sizes) != agent.tiler.sizes:
         raise UsageError(f"{weights}: feature sizes {agent.tiler.sizes} do not match the env's {env.config.feature_sizes}")
     try:
-        summary = summarise(evaluate(env, agent, draw(scenario), max_steps=scenario.run.max_episode_steps))
+        wires, poses = draw(scenario, env)
+        summary = summarise(evaluate(env, agent, wires, max_steps=scenario.run.max_episode_steps, poses=poses))
     except ValueError as error:  # e.g. a user wire whose starting pose hits
         raise UsageError(f"{label}: {error}") from None
     summary = {"wire": label, **summary}

@@ -40,9 +40,11 @@ def run_episode(
     *,
     max_steps: int = 400,
     on_step: Callable[[BuzzWireEnv, int], None] | None = None,
+    pose: tuple[float, float, float] | None = None,
 ) -> EpisodeResult:
-    """One greedy episode of ``agent`` on ``wire`` (``env`` must use the feature observation)."""
-    obs, info = env.reset(options={"wire": wire})
+    """One greedy episode of ``agent`` on ``wire`` (``env`` must use the feature observation),
+    from the wire's start or, if given, from ``pose`` = (x, y, theta)."""
+    obs, info = env.reset(options={"wire": wire} if pose is None else {"wire": wire, "pose": pose})
     total, hits, finished, steps = 0.0, 0, False, 0
     if on_step is not None:
         on_step(env, 0)
@@ -66,12 +68,17 @@ def evaluate(
     *,
     max_steps: int = 400,
     on_step: Callable[[int, BuzzWireEnv, int], None] | None = None,
+    poses: Sequence[tuple[float, float, float] | None] | None = None,
 ) -> list[EpisodeResult]:
-    """Greedy episodes on each wire; ``on_step(episode, env, step)`` if given."""
+    """Greedy episodes on each wire, from its start or from ``poses[i]`` (None: the start);
+    ``on_step(episode, env, step)`` if given."""
+    if poses is not None and len(poses) != len(wires):
+        raise ValueError(f"{len(poses)} start poses for {len(wires)} wires")
     results = []
     for episode, wire in enumerate(wires):
         callback = None if on_step is None else (lambda e, s, _ep=episode: on_step(_ep, e, s))
-        results.append(run_episode(env, agent, wire, max_steps=max_steps, on_step=callback))
+        pose = None if poses is None else poses[episode]
+        results.append(run_episode(env, agent, wire, max_steps=max_steps, on_step=callback, pose=pose))
     return results
 
 

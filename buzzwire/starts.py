@@ -8,7 +8,8 @@ the loop offset sideways and turned against the wire's local heading by uniform 
 among those at most that far (arc length) before the goal instead, a reverse curriculum in
 the manner of Florensa et al. 2017, "Reverse curriculum generation"; a drawn pose that hits is drawn again, and
 after ``ATTEMPTS`` misses the episode starts at the origin as usual. Validation and selection
-always start at the origin (Sutton & Barto, Sec. 5.3, "exploring starts").
+always start at the origin (Sutton & Barto, Sec. 5.3, "exploring starts"); ``buzzwire eval
+--wire finish:N`` draws its start poses here too (:func:`start_poses`).
 """
 
 from __future__ import annotations
@@ -54,14 +55,40 @@ def draw_pose(
     return x, y, tangent + rng.uniform(-heading, heading)
 
 
+def free_pose(
+    env: BuzzWireEnv, rng: np.random.Generator, *, lateral: float, heading: float, window: float | None = None
+) -> tuple[float, float, float] | None:
+    """A pose drawn by :func:`draw_pose` on the env's current wire that does not hit, or None
+    if ``ATTEMPTS`` drawn poses all hit. Reads the env only."""
+    for _ in range(ATTEMPTS):
+        pose = draw_pose(env.wire, env.goal_index, rng, lateral=lateral, heading=heading, window=window)
+        if not env.hits_at(pose):
+            return pose
+    return None
+
+
 def exploring_reset(
     env: BuzzWireEnv, rng: np.random.Generator, *, lateral: float, heading: float, window: float | None = None
 ) -> tuple[np.ndarray, dict] | None:
-    """Restart the env's current episode (same wire) at a drawn pose (:func:`draw_pose`) that
-    does not hit; None (and the env untouched) if ``ATTEMPTS`` drawn poses all hit."""
-    wire = env.wire
-    for _ in range(ATTEMPTS):
-        pose = draw_pose(wire, env.goal_index, rng, lateral=lateral, heading=heading, window=window)
-        if not env.hits_at(pose):
-            return env.reset(options={"wire": wire, "pose": pose})
-    return None
+    """Restart the env's current episode (same wire) at a :func:`free_pose`; None (and the env
+    untouched) if there is none."""
+    pose = free_pose(env, rng, lateral=lateral, heading=heading, window=window)
+    return None if pose is None else env.reset(options={"wire": env.wire, "pose": pose})
+
+
+def start_poses(
+    env: BuzzWireEnv,
+    wires: list[np.ndarray],
+    rng: np.random.Generator,
+    *,
+    lateral: float,
+    heading: float,
+    window: float | None = None,
+) -> list[tuple[float, float, float] | None]:
+    """One :func:`free_pose` per wire (None: start at the origin), for evaluation episodes that
+    start along the wire (``buzzwire eval --wire finish:N``). Resets ``env`` to each wire."""
+    poses = []
+    for wire in wires:
+        env.reset(options={"wire": wire})
+        poses.append(free_pose(env, rng, lateral=lateral, heading=heading, window=window))
+    return poses

@@ -105,6 +105,37 @@ def test_eval_on_fresh_wires_draws_them_like_the_validation_set_from_a_seed(run_
         assert "fresh:" in capsys.readouterr().err
 
 
+def test_eval_finish_starts_each_fresh_wire_near_its_goal(run_dir, capsys, monkeypatch):
+    import buzzwire.evaluate as evaluation
+    from buzzwire.agent import TiledGQAgent
+    from buzzwire.cli import FINISH_HEADING, FINISH_LATERAL, FINISH_WINDOW
+    from buzzwire.scenario import Scenario
+    from buzzwire.starts import start_poses
+    from buzzwire.train import make_env, seeded_wires
+
+    agent, extra = TiledGQAgent.load(run_dir / "weights.npz")
+    scenario = Scenario.model_validate_json(extra["scenario"])
+    wires = seeded_wires(scenario, 5, 11)
+    env = make_env(scenario)
+    poses = start_poses(env, wires, np.random.default_rng(11), lateral=FINISH_LATERAL, heading=FINISH_HEADING, window=FINISH_WINDOW)
+    assert all(pose is not None for pose in poses)
+    for wire, (x, y, _) in zip(wires, poses):
+        env.reset(options={"wire": wire})
+        goal = wire[env.goal_index]
+        assert 0.0 < np.hypot(x - goal[0], y - goal[1]) <= FINISH_WINDOW + FINISH_LATERAL
+    expected = evaluation.summarise(evaluation.evaluate(env, agent, wires, max_steps=scenario.run.max_episode_steps, poses=poses))
+    assert eval_json(capsys, str(run_dir), "--wire", "finish:5:11") == {"wire": "finish:5:11", **expected}
+    seen = []
+    real = evaluation.evaluate
+    monkeypatch.setattr(evaluation, "evaluate", lambda *a, **k: seen.append(k["poses"]) or real(*a, **k))
+    eval_json(capsys, str(run_dir), "--wire", "finish:5:11")
+    eval_json(capsys, str(run_dir), "--wire", "fresh:5:11")
+    assert seen == [poses, None]  # the same wires as fresh:5:11, started near the goal
+    for bad in ("finish:", "finish:x", "finish:0", "finish:2:3:4"):
+        assert main(["eval", str(run_dir), "--wire", bad]) == 2
+        assert "finish:" in capsys.readouterr().err
+
+
 def test_bad_wire_file_is_exit_2_with_one_message(run_dir, capsys, tmp_path):
     np.save(tmp_path / "bad.npy", np.ones((4, 2)))
     assert main(["eval", str(run_dir), "--wire", str(tmp_path / "bad.npy")]) == 2

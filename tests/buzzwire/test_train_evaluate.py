@@ -52,6 +52,19 @@ def test_evaluate_calls_back_every_step_and_summarise_by_hand():
     assert (mixed["finished"], mixed["finished_without_hits"], mixed["episodes_with_hits"]) == (2, 1, 2)
 
 
+def test_an_episode_from_a_start_pose_begins_there_and_needs_only_the_rest_of_the_wire():
+    # from (60, 0.5, 0) the forward agent's centre reaches x = 100 (the goal point) after 40 steps
+    env = BuzzWireEnv(reward_finish=2000.0)
+    starts = []
+    result = run_episode(env, forward_agent(env), STRAIGHT, pose=(60.0, 0.5, 0.0), on_step=lambda e, s: s or starts.append(e.pose))
+    assert starts == [(60.0, 0.5, 0.0)]
+    assert result == EpisodeResult(length=40, episode_return=2000.0, finished=True, hits=0)
+    results = evaluate(env, forward_agent(env), [STRAIGHT, STRAIGHT], poses=[None, (90.0, 0.0, 0.0)])
+    assert [r.length for r in results] == [100, 10]  # None: from the wire's start
+    with pytest.raises(ValueError, match="2 start poses for 1 wires"):
+        evaluate(env, forward_agent(env), [STRAIGHT], poses=[None, None])
+
+
 def test_load_wire_file_accepts_a_good_wire(tmp_path):
     np.save(tmp_path / "w.npy", STRAIGHT.astype(np.float32))
     wire = load_wire_file(tmp_path / "w.npy")

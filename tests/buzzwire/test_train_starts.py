@@ -7,7 +7,7 @@ import pytest
 
 from buzzwire.env import BuzzWireEnv
 from buzzwire.scenario import Scenario
-from buzzwire.starts import ATTEMPTS, draw_pose, exploring_reset
+from buzzwire.starts import ATTEMPTS, draw_pose, exploring_reset, start_poses
 from buzzwire.train import TrainingLog, make_agent, make_env, train_steps
 
 
@@ -73,6 +73,23 @@ def test_exploring_reset_gives_up_after_the_attempts_and_leaves_the_env_alone():
     stub = AcrossTheWire()
     assert exploring_reset(env, stub, lateral=0.0, heading=math.pi / 2) is None
     assert stub.draws == 2 * ATTEMPTS and env.pose == before
+
+
+def test_start_poses_draw_one_free_pose_per_wire_near_its_goal_and_none_when_all_hit():
+    env = BuzzWireEnv(wire_set="corner")
+    straight = np.column_stack([np.linspace(0.0, 100.0, 1001), np.zeros(1001)])  # goal index 1000
+    poses = start_poses(env, [corner_wire(), straight], np.random.default_rng(4), lateral=0.5, heading=0.1, window=10.0)
+    assert len(poses) == 2
+    (x0, y0, t0), (x1, y1, t1) = poses
+    assert env.goal_index == 1000 and np.array_equal(env.wire, straight)  # the env was reset to each wire in turn
+    assert 29.5 <= x0 <= 30.5 and 20.0 <= y0 < 30.0 and abs(t0 - math.pi / 2) <= 0.1  # the north leg's last 10 (goal: its end)
+    assert 90.0 <= x1 < 100.0 and abs(y1) <= 0.5 and abs(t1) <= 0.1
+    for wire, pose in zip([corner_wire(), straight], poses):
+        env.reset(options={"wire": wire})
+        assert not env.hits_at(pose)
+    stub = AcrossTheWire()
+    assert start_poses(env, [corner_wire()], stub, lateral=0.0, heading=math.pi / 2) == [None]
+    assert stub.draws == 2 * ATTEMPTS
 
 
 def test_hits_at_is_the_step_hit_test_and_needs_a_reset():
