@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -107,14 +106,6 @@ def _train(args: argparse.Namespace) -> int:
 FRESH_SEED = 4242
 """Default seed of ``--wire fresh:N`` and ``finish:N`` (neither the validation nor the selection wires' seed)."""
 
-FINISH_WINDOW = 10.0
-"""``--wire finish:N`` starts each episode at a wire point at most this far (arc length) before the goal, ..."""
-FINISH_LATERAL = 0.5
-"""... shifted sideways by U(-FINISH_LATERAL, FINISH_LATERAL) ..."""
-FINISH_HEADING = math.radians(5.0)
-"""... and turned from the wire's local heading by U(-FINISH_HEADING, FINISH_HEADING) rad: a near-aligned approach."""
-
-
 def _count_and_seed(choice: str) -> tuple[int, int]:
     """(n, seed) of ``KIND:N`` or ``KIND:N:SEED`` (KIND is ``fresh`` or ``finish``)."""
     parts = choice.split(":")
@@ -136,7 +127,7 @@ Draw = Callable[[Any, Any], tuple[list[Any], list[Any] | None]]
 def _wires(choice: str) -> Draw:
     """The --wire choice as a :data:`Draw`; a bad choice or wire file is a UsageError now."""
     from buzzwire.evaluate import load_wire_file
-    from buzzwire.starts import start_poses
+    from buzzwire.starts import FINISH_HEADING, FINISH_LATERAL, FINISH_WINDOW, start_poses
     from buzzwire.train import seeded_wires, validation_set
     from buzzwire.wires import WIRES
 

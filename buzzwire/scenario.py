@@ -195,6 +195,8 @@ class RunSection(_Frozen):
     """With keep_best: after training, re-score this many best points (ties: the later point) on the selection wires plus selection_final_episodes more, and keep the best of them (0 = off: the best point on the selection wires)."""
     selection_final_episodes: int = Field(500, ge=1)
     """Extra selection wires of the final round (the selection set continued)."""
+    selection_finish_episodes: int = Field(0, ge=0)
+    """With selection_finalists: the final round also plays this many episodes per finalist from finish starts (just before the goal, as buzzwire eval --wire finish:N) on selection wires, counted with the others (0 = off)."""
     selection_raw: bool = False
     """With keep_best and learner.average_start: once the average has begun, also offer each validation point's raw theta (scored on the selection wires only) as a candidate for the kept weights."""
     selection_shorter: bool = False

@@ -23,6 +23,14 @@ from buzzwire.env import BuzzWireEnv
 ATTEMPTS = 10
 """Poses drawn before an exploring start gives up and the episode starts at the origin."""
 
+FINISH_WINDOW = 10.0
+"""Finish starts (``buzzwire eval --wire finish:N``, ``run.selection_finish_episodes``) begin at a
+wire point at most this far (arc length) before the goal, ..."""
+FINISH_LATERAL = 0.5
+"""... shifted sideways by U(-FINISH_LATERAL, FINISH_LATERAL) ..."""
+FINISH_HEADING = math.radians(5.0)
+"""... and turned from the wire's local heading by U(-FINISH_HEADING, FINISH_HEADING) rad: a near-aligned approach."""
+
 
 def first_start_index(wire: np.ndarray, goal_index: int, window: float | None) -> int:
     """The first index an exploring start may draw: 0, or with ``window`` the first wire point
@@ -86,7 +94,7 @@ def start_poses(
     window: float | None = None,
 ) -> list[tuple[float, float, float] | None]:
     """One :func:`free_pose` per wire (None: start at the origin), for evaluation episodes that
-    start along the wire (``buzzwire eval --wire finish:N``). Resets ``env`` to each wire."""
+    start along the wire (finish starts: the ``FINISH_*`` spreads). Resets ``env`` to each wire."""
     poses = []
     for wire in wires:
         env.reset(options={"wire": wire})

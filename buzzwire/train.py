@@ -35,7 +35,7 @@ from buzzwire.averaging import IterateAverage
 from buzzwire.env import BuzzWireEnv
 from buzzwire.evaluate import EpisodeResult, evaluate, summarise
 from buzzwire.scenario import Scenario
-from buzzwire.starts import exploring_reset
+from buzzwire.starts import FINISH_HEADING, FINISH_LATERAL, FINISH_WINDOW, exploring_reset, start_poses
 from buzzwire.tiling import FeatureTiler
 from buzzwire.wires import VALIDATION_SEED, WIRE_SETS, validation_wires
 
@@ -91,6 +91,19 @@ def seeded_wires(scenario: Scenario, n: int, seed: int) -> list[np.ndarray]:
         n_waves_max=env.n_waves_max,
         percent_sine=env.percent_sine,
     )
+
+
+def finish_starts(scenario: Scenario, env: BuzzWireEnv) -> tuple[list[np.ndarray], list[tuple[float, float, float] | None]]:
+    """The final round's finish starts (``run.selection_finish_episodes``; none if 0): that many
+    selection wires, each with a start pose just before its goal drawn from SELECTION_SEED
+    (:func:`buzzwire.starts.start_poses` with the ``FINISH_*`` spreads)."""
+    n = scenario.run.selection_finish_episodes
+    if n == 0:
+        return [], []
+    wires = selection_set(scenario, n)
+    poses = start_poses(env, wires, np.random.default_rng(SELECTION_SEED), lateral=FINISH_LATERAL,
+                        heading=FINISH_HEADING, window=FINISH_WINDOW)
+    return wires, poses
 
 
 def selection_score(summary: dict[str, Any], shorter: bool = False) -> tuple[float, ...]:
@@ -328,13 +341,15 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
     if finalists:  # the final round: the finalists on the selection wires and selection_final_episodes more
         t0 = time.perf_counter()
         wide = selection_set(scenario, scenario.run.selection_episodes + scenario.run.selection_final_episodes)
-        final_bar = tqdm(total=len(finalists) * len(wide), unit="episode", desc="final selection", disable=not progress,
-                         dynamic_ncols=True)
+        near, near_poses = finish_starts(scenario, eval_env)
+        final_bar = tqdm(total=len(finalists) * (len(wide) + len(near)), unit="episode", desc="final selection",
+                         disable=not progress, dynamic_ncols=True)
         for point in finalists:
             use(point)
-            point["selection"] = {"step": point["step"], "weights": point["weights"],
-                                  **summarise(evaluate(eval_env, greedy, wide, max_steps=max_steps))}
-            final_bar.update(len(wide))
+            results = evaluate(eval_env, greedy, wide, max_steps=max_steps)
+            results += evaluate(eval_env, greedy, near, max_steps=max_steps, poses=near_poses)
+            point["selection"] = {"step": point["step"], "weights": point["weights"], **summarise(results)}
+            final_bar.update(len(wide) + len(near))
         final_bar.close()
         log.final_selection = sorted((p["selection"] for p in finalists), key=lambda row: (row["step"], row["weights"]))
         best = max(finalists, key=lambda p: finalist_order(p, shorter))

@@ -108,9 +108,8 @@ def test_eval_on_fresh_wires_draws_them_like_the_validation_set_from_a_seed(run_
 def test_eval_finish_starts_each_fresh_wire_near_its_goal(run_dir, capsys, monkeypatch):
     import buzzwire.evaluate as evaluation
     from buzzwire.agent import TiledGQAgent
-    from buzzwire.cli import FINISH_HEADING, FINISH_LATERAL, FINISH_WINDOW
     from buzzwire.scenario import Scenario
-    from buzzwire.starts import start_poses
+    from buzzwire.starts import FINISH_HEADING, FINISH_LATERAL, FINISH_WINDOW, start_poses
     from buzzwire.train import make_env, seeded_wires
 
     agent, extra = TiledGQAgent.load(run_dir / "weights.npz")
