@@ -194,6 +194,36 @@ def test_final_selection_round_rescores_the_best_points_on_a_wider_selection_set
         k: v for k, v in metrics["final_validation"].items() if k != "step"}
 
 
+def test_final_round_with_finish_starts_counts_them_with_the_selection_wires(tmp_path):
+    from buzzwire.agent import TiledGQAgent
+    from buzzwire.evaluate import evaluate, summarise
+    from buzzwire.scenario import Scenario
+    from buzzwire.starts import FINISH_HEADING, FINISH_LATERAL, FINISH_WINDOW, start_poses
+    from buzzwire.train import SELECTION_SEED, finish_starts, make_env, selection_set
+
+    extra = "  selection_finalists: 2\n  selection_final_episodes: 3\n  selection_finish_episodes: 4\n"
+    (tmp_path / "tiny.yaml").write_text(SCENARIO.replace("  selection_episodes: 2\n", "  selection_episodes: 2\n" + extra))
+    out = tmp_path / "run"
+    assert main(["train", str(tmp_path / "tiny.yaml"), "--steps", "4000", "--seed", "7", "--out", str(out), "--no-progress"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert all(r["episodes"] == 2 + 3 + 4 for r in metrics["final_selection"])
+    agent, saved = TiledGQAgent.load(out / "weights.npz")
+    scenario = Scenario.model_validate_json(saved["scenario"])
+    env = make_env(scenario)
+    wires, poses = finish_starts(scenario, env)
+    assert len(wires) == 4 and all(np.array_equal(a, b) for a, b in zip(wires, selection_set(scenario, 4)))
+    assert poses == start_poses(env, wires, np.random.default_rng(SELECTION_SEED), lateral=FINISH_LATERAL,
+                                heading=FINISH_HEADING, window=FINISH_WINDOW)
+    assert all(pose is not None and np.hypot(*pose[:2]) > 1.0 for pose in poses)  # not the origin start
+    # the kept finalist's row is its summary on the 5 selection wires plus the 4 finish starts
+    max_steps = scenario.run.max_episode_steps
+    results = evaluate(env, agent, selection_set(scenario, 5), max_steps=max_steps)
+    results += evaluate(env, agent, wires, max_steps=max_steps, poses=poses)
+    kept = next(r for r in metrics["final_selection"] if r["step"] == metrics["kept_step"])
+    assert {k: v for k, v in kept.items() if k not in ("step", "weights")} == summarise(results)
+    assert finish_starts(scenario.model_copy(update={"run": scenario.run.model_copy(update={"selection_finish_episodes": 0})}), env) == ([], [])
+
+
 RAW_SCENARIO = (  # short, flat wires, so that 4000 steps already finish some
     SCENARIO.replace("  amp_max: 20.0\n", "  amp_max: 2.0\n  goal: 15.0\n")
     .replace("  epsilon_decay_steps: 500\n", "  epsilon_decay_steps: 500\n  average_start: 1500\n")
