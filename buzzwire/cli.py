@@ -106,6 +106,7 @@ def _train(args: argparse.Namespace) -> int:
 FRESH_SEED = 4242
 """Default seed of ``--wire fresh:N`` and ``finish:N`` (neither the validation nor the selection wires' seed)."""
 
+
 def _count_and_seed(choice: str) -> tuple[int, int]:
     """(n, seed) of ``KIND:N`` or ``KIND:N:SEED`` (KIND is ``fresh`` or ``finish``)."""
     parts = choice.split(":")
