@@ -128,8 +128,7 @@ Draw = Callable[[Any, Any], tuple[list[Any], list[Any] | None]]
 def _wires(choice: str) -> Draw:
     """The --wire choice as a :data:`Draw`; a bad choice or wire file is a UsageError now."""
     from buzzwire.evaluate import load_wire_file
-    from buzzwire.starts import FINISH_HEADING, FINISH_LATERAL, FINISH_WINDOW, start_poses
-    from buzzwire.train import seeded_wires, validation_set
+    from buzzwire.train import finish_starts, seeded_wires, validation_set
     from buzzwire.wires import WIRES
 
     if choice == "validation":
@@ -139,15 +138,7 @@ def _wires(choice: str) -> Draw:
         return lambda scenario, env: (seeded_wires(scenario, n, seed), None)
     if choice.startswith("finish:"):
         n, seed = _count_and_seed(choice)
-
-        def near_goal(scenario: Any, env: Any) -> tuple[list[Any], list[Any]]:
-            import numpy as np
-
-            wires = seeded_wires(scenario, n, seed)
-            rng = np.random.default_rng(seed)
-            return wires, start_poses(env, wires, rng, lateral=FINISH_LATERAL, heading=FINISH_HEADING, window=FINISH_WINDOW)
-
-        return near_goal
+        return lambda scenario, env: finish_starts(scenario, env, n, seed)
     if choice in WIRES:
         named = WIRES[choice]()
         return lambda scenario, env: ([named], None)

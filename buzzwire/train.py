@@ -93,15 +93,16 @@ def seeded_wires(scenario: Scenario, n: int, seed: int) -> list[np.ndarray]:
     )
 
 
-def finish_starts(scenario: Scenario, env: BuzzWireEnv) -> tuple[list[np.ndarray], list[tuple[float, float, float] | None]]:
-    """The final round's finish starts (``run.selection_finish_episodes``; none if 0): that many
-    selection wires, each with a start pose just before its goal drawn from SELECTION_SEED
-    (:func:`buzzwire.starts.start_poses` with the ``FINISH_*`` spreads)."""
-    n = scenario.run.selection_finish_episodes
-    if n == 0:
-        return [], []
-    wires = selection_set(scenario, n)
-    poses = start_poses(env, wires, np.random.default_rng(SELECTION_SEED), lateral=FINISH_LATERAL,
+def finish_starts(
+    scenario: Scenario, env: BuzzWireEnv, n: int, seed: int
+) -> tuple[list[np.ndarray], list[tuple[float, float, float] | None]]:
+    """Finish starts: ``n`` wires drawn like the validation set from ``seed``
+    (:func:`seeded_wires`), each with a start pose just before its goal drawn from
+    ``default_rng(seed)`` (:func:`buzzwire.starts.start_poses` with the ``FINISH_*`` spreads).
+    ``buzzwire eval --wire finish:N[:SEED]`` and the final selection round
+    (``run.selection_finish_episodes``, from SELECTION_SEED) play them."""
+    wires = seeded_wires(scenario, n, seed)
+    poses = start_poses(env, wires, np.random.default_rng(seed), lateral=FINISH_LATERAL,
                         heading=FINISH_HEADING, window=FINISH_WINDOW)
     return wires, poses
 
@@ -341,7 +342,7 @@ def train(scenario: Scenario, out_dir: str | Path, *, progress: bool = True) -> 
     if finalists:  # the final round: the finalists on the selection wires and selection_final_episodes more
         t0 = time.perf_counter()
         wide = selection_set(scenario, scenario.run.selection_episodes + scenario.run.selection_final_episodes)
-        near, near_poses = finish_starts(scenario, eval_env)
+        near, near_poses = finish_starts(scenario, eval_env, scenario.run.selection_finish_episodes, SELECTION_SEED)
         final_bar = tqdm(total=len(finalists) * (len(wide) + len(near)), unit="episode", desc="final selection",
                          disable=not progress, dynamic_ncols=True)
         for point in finalists:

@@ -210,7 +210,7 @@ def test_final_round_with_finish_starts_counts_them_with_the_selection_wires(tmp
     agent, saved = TiledGQAgent.load(out / "weights.npz")
     scenario = Scenario.model_validate_json(saved["scenario"])
     env = make_env(scenario)
-    wires, poses = finish_starts(scenario, env)
+    wires, poses = finish_starts(scenario, env, 4, SELECTION_SEED)  # what the final round plays
     assert len(wires) == 4 and all(np.array_equal(a, b) for a, b in zip(wires, selection_set(scenario, 4)))
     assert poses == start_poses(env, wires, np.random.default_rng(SELECTION_SEED), lateral=FINISH_LATERAL,
                                 heading=FINISH_HEADING, window=FINISH_WINDOW)
@@ -221,7 +221,7 @@ def test_final_round_with_finish_starts_counts_them_with_the_selection_wires(tmp
     results += evaluate(env, agent, wires, max_steps=max_steps, poses=poses)
     kept = next(r for r in metrics["final_selection"] if r["step"] == metrics["kept_step"])
     assert {k: v for k, v in kept.items() if k not in ("step", "weights")} == summarise(results)
-    assert finish_starts(scenario.model_copy(update={"run": scenario.run.model_copy(update={"selection_finish_episodes": 0})}), env) == ([], [])
+    assert finish_starts(scenario, env, 0, SELECTION_SEED) == ([], [])  # selection_finish_episodes 0: none
 
 
 RAW_SCENARIO = (  # short, flat wires, so that 4000 steps already finish some
