@@ -46,8 +46,8 @@ def _parser() -> argparse.ArgumentParser:
         default="validation",
         help=(
             "'validation', 'fresh:N[:SEED]' (N new wires drawn like the validation set, seed 4242 by default), "
-            "'finish:N[:SEED]' (the same wires, each episode starting on the last 10 units before the goal, "
-            "0.5 sideways and 5 degrees off at most: a quick test of the finish), 'four_left_corners' or an (n, 2) .npy file"
+            "'finish:N[:SEED]' (the same wires, each episode starting just before the goal with the "
+            "buzzwire.starts.FINISH_* spreads: a quick test of the finish), 'four_left_corners' or an (n, 2) .npy file"
         ),
     )
     evaluate.add_argument("--json", action="store_true", help="print one JSON object")
